@@ -1,0 +1,52 @@
+"""Environments: a registry of Playground-style single-world MJX envs."""
+
+from __future__ import annotations
+
+from typing import Callable, Sequence
+
+import ml_collections
+
+from interrep_mjx.assets.pipeline import ObjectAsset
+from interrep_mjx.envs.base import MjxEnv, State
+from interrep_mjx.envs import grasp
+
+
+def _grasp(hand: str):
+    def make(objects: Sequence[ObjectAsset], config: ml_collections.ConfigDict) -> MjxEnv:
+        config.hand = hand
+        return grasp.GraspEnv(objects, config)
+    return make
+
+
+_REGISTRY: dict[str, tuple[Callable, Callable]] = {
+    "adroit_grasp": (grasp.default_config, _grasp("adroit")),
+}
+
+
+def env_names() -> list[str]:
+    return sorted(_REGISTRY)
+
+
+def default_config(name: str) -> ml_collections.ConfigDict:
+    """The default ConfigDict of a registered env."""
+    if name not in _REGISTRY:
+        raise ValueError(f"unknown env {name!r}; have {env_names()}")
+    return _REGISTRY[name][0]()
+
+
+def make_env(name: str, objects: Sequence[ObjectAsset] | None = None,
+             config: ml_collections.ConfigDict | dict | None = None) -> MjxEnv:
+    """Builds a registered env. objects: default = the embedded procedural set.
+    config: a ConfigDict, or a dict of overrides of the env's default config."""
+    cfg = default_config(name)
+    if isinstance(config, ml_collections.ConfigDict):
+        cfg = config
+    elif config:
+        cfg.update(config)
+    if objects is None:
+        from interrep_mjx.assets import default_objects
+        objects = default_objects()
+    return _REGISTRY[name][1](objects, cfg)
+
+
+__all__ = ["MjxEnv", "State", "default_config", "env_names", "make_env"]

@@ -1,0 +1,63 @@
+"""Environment base: the flax.struct State and the single-world env interface.
+
+Modelled on MuJoCo Playground: ``reset(rng) -> State`` and
+``step(state, action) -> State`` act on ONE world and are pure; batch them with
+``jax.vmap`` and roll them out with ``jax.lax.scan``.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import jax
+import jax.numpy as jnp
+from flax import struct
+from mujoco import mjx
+
+Observation = dict[str, jax.Array]
+
+
+@struct.dataclass
+class State:
+    """One world.
+
+    data: MJX physics data. obs: named observation arrays (see each env).
+    reward: () float32. done: () float32 (1 at the last step of an episode).
+    metrics: named () floats logged per step. info: bookkeeping arrays.
+    """
+
+    data: mjx.Data
+    obs: Observation
+    reward: jax.Array
+    done: jax.Array
+    metrics: dict[str, jax.Array]
+    info: dict[str, Any]
+
+
+class MjxEnv:
+    """Interface of every env in the registry."""
+
+    action_size: int
+    horizon: int
+
+    def reset(self, rng: jax.Array, object_id: jax.Array | None = None) -> State:
+        raise NotImplementedError
+
+    def step(self, state: State, action: jax.Array) -> State:
+        raise NotImplementedError
+
+
+def step_physics(model: mjx.Model, data: mjx.Data, ctrl: jax.Array, n_substeps: int) -> mjx.Data:
+    """Applies ctrl and runs n_substeps MJX steps (the env's frame skip)."""
+    data = data.replace(ctrl=ctrl)
+
+    def body(d, _):
+        return mjx.step(model, d), None
+
+    data, _ = jax.lax.scan(body, data, None, length=n_substeps)
+    return data
+
+
+def finite(data: mjx.Data) -> jax.Array:
+    """() bool: qpos, qvel and qacc are all finite."""
+    return jnp.isfinite(data.qpos).all() & jnp.isfinite(data.qvel).all() & jnp.isfinite(data.qacc).all()

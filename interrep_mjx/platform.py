@@ -1,0 +1,50 @@
+"""Process-level set-up that must happen before jax starts its CPU backend.
+
+jaxlib 0.10.x on CPU can deadlock in ``jit(vmap(mjx.step))`` at batch >= 14:
+its batched LAPACK (Cholesky) kernels split the batch onto the same small
+thread pool they run on, and MJX runs two factorizations at once (see
+docs/design-choices.md). Pinning the process to one core before the jax CPU
+client is created avoids it, and stepping is no slower.
+
+This module is imported first by ``interrep_mjx/__init__.py``, so every entry
+point (train.py, eval.py, tests, benchmarks, ``import interrep_mjx``) gets the
+pin exactly once, from this one place. It pins only when no GPU will be used:
+``JAX_PLATFORMS`` says cpu, or no NVIDIA device node exists. Set
+``INTERREP_MJX_NO_PIN=1`` to opt out.
+"""
+
+from __future__ import annotations
+
+import glob
+import os
+import sys
+
+
+def gpu_expected() -> bool:
+    """True when jax will run on a GPU: JAX_PLATFORMS names cuda/gpu, or an NVIDIA device exists."""
+    platforms = os.environ.get("JAX_PLATFORMS", "").lower()
+    if platforms:
+        return any(p in platforms for p in ("cuda", "gpu", "rocm"))
+    return bool(glob.glob("/dev/nvidia[0-9]*"))
+
+
+def cpu_pin_needed() -> bool:
+    return not gpu_expected() and os.environ.get("INTERREP_MJX_NO_PIN", "") != "1"
+
+
+def pin_cpu_if_needed() -> bool:
+    """Pins this process to one core when it will run jax on the CPU. Returns True if pinned.
+
+    Must run before the jax CPU backend is created; if jax already ran a
+    computation in this process, the pin comes too late and we say so.
+    """
+    if not cpu_pin_needed() or not hasattr(os, "sched_setaffinity"):
+        return False
+    cores = sorted(os.sched_getaffinity(0))
+    os.sched_setaffinity(0, {cores[0]})
+    if "jax" in sys.modules:
+        xb = getattr(sys.modules.get("jax._src.xla_bridge"), "_backends", None)
+        if xb:
+            print("interrep_mjx: warning: jax backend started before the CPU pin; vmapped MJX "
+                  "may deadlock. Import interrep_mjx before running jax code.", file=sys.stderr)
+    return True
