@@ -48,3 +48,17 @@ def pin_cpu_if_needed() -> bool:
             print("interrep_mjx: warning: jax backend started before the CPU pin; vmapped MJX "
                   "may deadlock. Import interrep_mjx before running jax code.", file=sys.stderr)
     return True
+
+
+def enable_compilation_cache(path: str | None = None) -> str:
+    """Turns on jax's persistent compilation cache (MJX programs take ~1 min to compile on CPU).
+
+    path: default $INTERREP_MJX_JAX_CACHE or ~/.cache/interrep_mjx/jax. Returns the folder.
+    """
+    import jax
+
+    path = path or os.environ.get("INTERREP_MJX_JAX_CACHE") or os.path.expanduser("~/.cache/interrep_mjx/jax")
+    os.makedirs(path, exist_ok=True)
+    jax.config.update("jax_compilation_cache_dir", path)
+    jax.config.update("jax_persistent_cache_min_compile_time_secs", 1.0)
+    return path

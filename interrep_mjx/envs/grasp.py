@@ -43,6 +43,13 @@ HANDS = {
         parts=(("ff", ("C_ff",)), ("mf", ("C_mf",)), ("rf", ("C_rf",)), ("lf", ("C_lf",)),
                ("th", ("C_th",)), ("palm", ("C_palm", "C_wrist"))),
         num_pro=30,
+        # scripted grasps (demos/scripted.py): arm joints moved by IK, the yaw joint, extra
+        # damping for the arm servo, and the hand's closed pose as a function of flexion f
+        arm_ik_joints=(0, 1, 2, 3),   # ARTx, ARTy, ARTz, ARRx
+        yaw_joint=4,                  # ARRy turns the hand about world z
+        arm_kd=(40.0, 40.0, 40.0, 0.0, 0.0, 0.0),
+        close_pose=lambda f: [0, 0] + [0, .8 * f, f, .6 * f] * 3 + [0, 0, .8 * f, f, .6 * f]
+        + [.9, 1.1, .15, .4, -.4],
     ),
 }
 
@@ -174,7 +181,8 @@ class GraspEnv(MjxEnv):
         data = step_physics(model, state.data, ctrl, cfg.frame_skip)
         ok = finite(data)
         data = jax.lax.cond(ok, lambda d: d, lambda d: self._restart(d, info), data)
-        near = jnp.linalg.norm(data.xpos[self._object_body] - info["target_pos"]) < cfg.success_radius
+        a = self._obj_qpos
+        near = jnp.linalg.norm(data.qpos[a:a + 3] - info["target_pos"]) < cfg.success_radius
         info = {**info, "step": info["step"] + 1,
                 "success_count": info["success_count"] + (near & ok).astype(jnp.int32)}
         contacts, n_active = self._contacts(data)
@@ -260,7 +268,7 @@ class GraspEnv(MjxEnv):
         cfg = self.config
         metrics = {f"reward/{k}": v for k, v in terms.items()}
         metrics["success"] = (info["success_count"] >= cfg.success_steps).astype(jnp.float32)
-        metrics["lift_height"] = data.xpos[self._object_body, 2] - info["start_pos"][2]
+        metrics["lift_height"] = data.qpos[self._obj_qpos + 2] - info["start_pos"][2]
         metrics["num_contacts_hand_object"] = contacts.sum()
         metrics["nan_reset"] = nan
         # contact-buffer overflow: MJX's JAX path has a static slot for every candidate contact;

@@ -86,10 +86,9 @@ class ObjectBank:
         self.slot_geoms = slot_geom_ids(self.mj_models[0], num_slots)
         models = []
         for obj, mj in zip(objects, self.mj_models):
-            m = mjx.put_model(mj)
-            margin = np.array(mj.geom_margin)
-            margin[self.slot_geoms[obj.num_hulls:]] = DISABLED_MARGIN
-            models.append(m.replace(geom_margin=jnp.asarray(margin, dtype=m.geom_margin.dtype)))
+            m = mjx.put_model(mj)  # before the margin edit: put_model rejects mesh margins
+            mj.geom_margin[self.slot_geoms[obj.num_hulls:]] = DISABLED_MARGIN  # C MuJoCo too
+            models.append(m.replace(geom_margin=jnp.asarray(mj.geom_margin, dtype=m.geom_margin.dtype)))
         self._stack_models(models)
         self.render_tris, self.render_valid = _pad_rows([o.render_triangles() for o in objects],
                                                         max(len(o.render_triangles()) for o in objects))

@@ -43,7 +43,7 @@
       <joint name="ARRx" pos="0 0 0" axis="1 0 0" range="-.75 .75" damping="20"/>
       <joint name="ARRy" pos="0 0 0" axis="0 1 0" range="-.75 .75" damping="20"/>
       <joint name="ARRz" pos="0 0 0" axis="0 0 1" range="-.75 .75" damping="20"/>
-      <geom name="C_forearm1" class="hand_visual" size="0.05 0.033" pos="0 0 0.29" type="capsule"/>
+      <geom name="C_forearm1" class="hand_visual" size="0.05 0.033" pos="0 0 0.29" type="capsule" group="4"/>
       <include file="adroit_hand_body.xml"/>
     </body>
 

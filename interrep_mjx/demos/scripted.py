@@ -1,0 +1,173 @@
+"""Scripted approach - close - lift grasps, run batched in the MJX env.
+
+A grasp candidate is a few numbers (``GraspParams``): where the palm site goes
+relative to the object centre (in the hand's yaw frame), the hand yaw relative
+to the object's yaw, and how far the fingers flex. The script:
+  reach   [0, t_descend):   palm site to 8 cm above the grasp point (IK),
+  descend [t_descend, t_close): straight down to the grasp point,
+  close   [t_close, t_lift):    fingers to the closed pose,
+  lift    [t_lift, horizon):    palm to target - (object - palm at lift start), re-solved by IK,
+                                plus a slow integral term on the object's position error.
+Arm joints are servoed with gravity compensation (``kinematics.servo_ctrl``); the
+resulting ctrl is mapped back to the env's [-1, 1] actions.
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from flax import struct
+
+from interrep_mjx.demos.kinematics import servo_ctrl, solve_site_ik
+from interrep_mjx.envs.base import State
+from interrep_mjx.envs.grasp import HANDS, GraspEnv
+
+PHASES = dict(t_descend=25, t_close=45, t_lift=70, approach_height=0.08, integral_gain=0.04,
+              max_yaw=0.4)
+
+
+@struct.dataclass
+class GraspParams:
+    """One grasp candidate. offset (3,) palm site - object centre [m], hand-yaw frame;
+    yaw () hand yaw [rad], relative to the object's yaw where align is 1, absolute where 0;
+    flex () finger flexion [rad]."""
+
+    offset: jax.Array
+    yaw: jax.Array
+    align: jax.Array
+    flex: jax.Array
+
+
+@struct.dataclass
+class ScriptState:
+    """Per-world script memory: arm joint targets (6,) per phase and the lift integral."""
+
+    q_above: jax.Array
+    q_grasp: jax.Array
+    q_lift: jax.Array
+    integral: jax.Array
+
+
+def sample_params(rng: jax.Array, n: int) -> GraspParams:
+    """n random candidates around the defaults that work for compact objects."""
+    k1, k2, k3, k4 = jax.random.split(rng, 4)
+    dy = jax.random.uniform(k1, (n,), minval=-0.035, maxval=0.0)
+    dz = jax.random.uniform(k2, (n,), minval=-0.015, maxval=0.005)
+    dx = jnp.zeros(n)
+    k3, k5 = jax.random.split(k3)
+    yaw = jax.random.choice(k3, jnp.array([0.0, np.pi / 2, np.pi / 4, -np.pi / 4]), (n,))
+    align = jax.random.bernoulli(k5, 0.5, (n,)).astype(jnp.float32)
+    flex = jax.random.uniform(k4, (n,), minval=1.0, maxval=1.5)
+    return GraspParams(offset=jnp.stack([dx, dy, dz], 1), yaw=yaw * align, align=align, flex=flex)
+
+
+def default_params() -> GraspParams:
+    """The single candidate used by tests: palm site 1 cm behind and below the centre, yaw 0."""
+    return GraspParams(offset=jnp.array([0.0, -0.01, -0.01]), yaw=jnp.array(0.0),
+                       align=jnp.array(0.0), flex=jnp.array(1.6))
+
+
+class ScriptedGrasp:
+    """Batched scripted grasping policy for a GraspEnv (all methods act on one world)."""
+
+    def __init__(self, env: GraspEnv):
+        self.env = env
+        hand = HANDS[env.config.hand]
+        mj = env.mj_model
+        self._ik_joints = np.asarray(hand["arm_ik_joints"])
+        self._yaw_joint = hand["yaw_joint"]
+        self._n_arm = len(hand["arm_kd"])
+        self._close_pose = hand["close_pose"]
+        jnt = mj.actuator_trnid[:, 0]
+        self._act_qpos = jnp.asarray(mj.jnt_qposadr[jnt])
+        self._act_dof = jnp.asarray(mj.jnt_dofadr[jnt])
+        self._kd = jnp.zeros(mj.nu).at[: self._n_arm].set(jnp.asarray(hand["arm_kd"]))
+        rng = mj.jnt_range[jnt]
+        self._lo, self._hi = jnp.asarray(rng[:, 0]), jnp.asarray(rng[:, 1])
+        self._palm_site = int(env._site_ids[-1])
+
+    def _object_yaw(self, state: State) -> jax.Array:
+        w, x, y, z = state.obs["object_quat"]
+        return jnp.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+
+    def _hand_yaw(self, state: State, params: GraspParams) -> jax.Array:
+        """Hand yaw: candidate yaw (+ object yaw, with its 180-degree symmetry, where aligned)."""
+        yaw = params.align * self._object_yaw(state) + params.yaw
+        yaw = (yaw + np.pi / 2) % np.pi - np.pi / 2
+        return jnp.clip(yaw, -PHASES["max_yaw"], PHASES["max_yaw"])
+
+    def _ik(self, state: State, target: jax.Array, yaw: jax.Array, q_arm: jax.Array) -> jax.Array:
+        env = self.env
+        model = env.bank.model(state.info["object_id"])
+        qpos = state.data.qpos.at[: self._n_arm].set(q_arm).at[self._yaw_joint].set(yaw)
+        free = self._ik_joints
+        q, _ = solve_site_ik(model, state.data, self._palm_site, target, qpos, free,
+                             self._lo[free], self._hi[free])
+        return q[: self._n_arm]
+
+    def plan(self, state: State, params: GraspParams) -> ScriptState:
+        """Arm targets for reach and grasp, from the reset state of one world."""
+        yaw = self._hand_yaw(state, params)
+        c, s = jnp.cos(yaw), jnp.sin(yaw)
+        off = params.offset
+        offset = jnp.array([c * off[0] - s * off[1], s * off[0] + c * off[1], off[2]])
+        centre = state.obs["object_pos"] + jnp.array([0.0, 0.0, 0.5]) * self._height(state)
+        grasp = centre + offset
+        q0 = state.data.qpos[: self._n_arm]
+        q_grasp = self._ik(state, grasp, yaw, q0)
+        q_above = self._ik(state, grasp + jnp.array([0.0, 0.0, PHASES["approach_height"]]), yaw, q_grasp)
+        return ScriptState(q_above=q_above, q_grasp=q_grasp, q_lift=q_grasp, integral=jnp.zeros(3))
+
+    def _height(self, state: State) -> jax.Array:
+        return jnp.asarray(self.env.bank.extent)[state.info["object_id"], 2]
+
+    def act(self, script: ScriptState, state: State, params: GraspParams) -> tuple[ScriptState, jax.Array]:
+        """(new script state, action (nu,) in [-1, 1]) for the current env state of one world."""
+        env, t = self.env, state.info["step"]
+        obj = state.obs["object_pos"]
+        # lift start: palm goes to target - (object - palm), solved once
+        palm = state.obs["fingertips"][-1]
+        lift_goal = state.info["target_pos"] - (obj - palm)
+        yaw = script.q_grasp[self._yaw_joint]
+        q_lift = jax.lax.cond(t == PHASES["t_lift"],
+                              lambda: self._ik(state, lift_goal, yaw, script.q_grasp),
+                              lambda: script.q_lift)
+        err = state.info["target_pos"] - obj
+        gain = PHASES["integral_gain"]
+        settle = (t >= PHASES["t_lift"]) & (jnp.linalg.norm(err) < 0.05)  # no wind-up on the way up
+        integral = jnp.where(settle, script.integral + jnp.clip(gain * err, -0.002, 0.002),
+                             script.integral)
+        a = jnp.clip((t - PHASES["t_descend"]) / (PHASES["t_close"] - PHASES["t_descend"]), 0.0, 1.0)
+        q_arm = jnp.where(t < PHASES["t_lift"], (1 - a) * script.q_above + a * script.q_grasp,
+                          q_lift.at[:3].add(jnp.array([-integral[0], integral[2], integral[1]])))
+        close = jnp.clip((t - PHASES["t_close"]) / (PHASES["t_lift"] - PHASES["t_close"]), 0.0, 1.0)
+        q_hand = close * jnp.asarray(self._close_pose(params.flex), dtype=jnp.float32)
+        q_ref = jnp.clip(jnp.concatenate([q_arm, q_hand]), self._lo, self._hi)
+        model = env.bank.model(state.info["object_id"])
+        ctrl = servo_ctrl(model, state.data, q_ref, self._act_dof, self._kd)
+        action = jnp.clip((ctrl - env._ctrl_mid) / env._ctrl_half, -1.0, 1.0)
+        return script.replace(q_lift=q_lift, integral=integral), action
+
+
+def rollout(env: GraspEnv, script: ScriptedGrasp, rng: jax.Array, object_ids: jax.Array,
+            params: GraspParams, steps: int | None = None):
+    """Batched scripted rollouts. object_ids (B,), params batched (B, ...).
+
+    Returns (final State (B, ...), per-step trajectory dict of (T, B, ...) arrays:
+    'qpos', 'f_pro', 'state', 'action', 'reward', 'success')."""
+    steps = steps or env.horizon
+    b = object_ids.shape[0]
+    state = jax.vmap(env.reset)(jax.random.split(rng, b), object_ids)
+    plan = jax.vmap(script.plan)(state, params)
+
+    def body(carry, _):
+        st, sc = carry
+        sc, action = jax.vmap(script.act)(sc, st, params)
+        nxt = jax.vmap(env.step)(st, action)
+        out = dict(qpos=st.data.qpos, f_pro=st.obs["f_pro"], state=st.obs["state"], action=action,
+                   reward=nxt.reward, success=nxt.metrics["success"])
+        return (nxt, sc), out
+
+    (state, _), traj = jax.lax.scan(body, (state, plan), None, length=steps)
+    return state, traj

@@ -1,0 +1,46 @@
+"""Shared fixtures. Importing interrep_mjx first pins this CPU process to one core
+(jaxlib's batched LAPACK deadlock, see interrep_mjx/platform.py) before jax starts."""
+
+import os
+
+os.environ.setdefault("JAX_DEFAULT_MATMUL_PRECISION", "highest")
+os.environ.setdefault("MUJOCO_GL", "osmesa")
+
+import interrep_mjx  # noqa: E402,F401  (the pin happens here)
+import jax  # noqa: E402
+
+from interrep_mjx.platform import enable_compilation_cache  # noqa: E402
+
+enable_compilation_cache()
+import jax.numpy as jnp  # noqa: E402
+import pytest  # noqa: E402
+
+from interrep_mjx.assets import default_objects  # noqa: E402
+from interrep_mjx.envs import make_env  # noqa: E402
+
+TEST_OBJECTS = ("sphere_medium", "box_small")
+
+
+@pytest.fixture(scope="session")
+def objects():
+    return default_objects(names=TEST_OBJECTS)
+
+
+@pytest.fixture(scope="session")
+def env(objects):
+    """Adroit grasp env with two objects; 2 hull slots keep CPU compiles short."""
+    return make_env("adroit_grasp", objects, dict(num_slots=2))
+
+
+@pytest.fixture(scope="session")
+def vstep(env):
+    return jax.jit(jax.vmap(env.step))
+
+
+@pytest.fixture(scope="session")
+def vreset(env):
+    return jax.jit(jax.vmap(env.reset))
+
+
+def batch(tree, n):
+    return jax.tree.map(lambda x: jnp.broadcast_to(x, (n,) + jnp.shape(x)), tree)

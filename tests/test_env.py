@@ -1,0 +1,133 @@
+"""Grasp env: physics, reset distribution, rewards, success, multi-object batches, NaN reset."""
+
+import os
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from conftest import batch
+from interrep_mjx.demos.scripted import ScriptedGrasp, default_params, rollout
+from interrep_mjx.platform import cpu_pin_needed
+
+
+def test_cpu_pin_in_force():
+    if not cpu_pin_needed():
+        pytest.skip("a GPU is expected: the CPU pin is off by design")
+    assert len(os.sched_getaffinity(0)) == 1
+
+
+def test_reset_distribution(env, vreset):
+    n = 256
+    s = vreset(jax.random.split(jax.random.PRNGKey(1), n), jnp.arange(n) % 2)
+    pos = np.asarray(s.obs["object_pos"])
+    assert (pos[:, 0] >= -0.05).all() and (pos[:, 0] <= 0.05).all()
+    assert (pos[:, 1] >= -0.05).all() and (pos[:, 1] <= 0.0).all()
+    assert np.ptp(pos[:, 0]) > 0.08 and np.ptp(pos[:, 1]) > 0.04  # the ranges are covered
+    q = np.asarray(s.obs["object_quat"])
+    yaw = 2 * np.arctan2(q[:, 3], q[:, 0])
+    yaw = (yaw + np.pi) % (2 * np.pi) - np.pi
+    assert np.ptp(yaw) > 5.5 and np.allclose(q[:, 1:3], 0)
+    np.testing.assert_allclose(np.asarray(s.info["target_pos"]) - pos, np.tile([0, 0, 0.15], (n, 1)),
+                               atol=1e-6)
+    assert float(s.reward.sum()) == 0 and float(s.done.sum()) == 0
+
+
+def test_random_object_ids_cover_the_set(env):
+    ids = jax.jit(jax.vmap(lambda r: env.reset(r).info["object_id"]))(
+        jax.random.split(jax.random.PRNGKey(3), 64))
+    assert set(np.asarray(ids).tolist()) == {0, 1}
+
+
+def test_physics_moves_under_actions(env, vreset, vstep):
+    s = vreset(jax.random.split(jax.random.PRNGKey(0), 2), jnp.zeros(2, jnp.int32))
+    a = jnp.zeros((2, env.action_size)).at[0, 2].set(1.0).at[1, 2].set(-1.0)  # ARTz forward / back
+    for _ in range(10):
+        s = vstep(s, a)
+    palm_y = np.asarray(s.obs["fingertips"][:, -1, 1])
+    assert palm_y[0] - palm_y[1] > 0.1, palm_y  # hands 10+ cm apart after 0.1 s
+    assert np.asarray(s.info["step"]).tolist() == [10, 10]
+
+
+def test_vmap_equals_single_world(env, vreset, vstep):
+    s = vreset(jax.random.split(jax.random.PRNGKey(4), 3), jnp.array([0, 1, 0]))
+    a = jax.random.uniform(jax.random.PRNGKey(5), (3, env.action_size), minval=-1, maxval=1)
+    batched = vstep(s, a)
+    single = jax.jit(env.step)(jax.tree.map(lambda x: x[1], s), a[1])
+    for key in ("f_pro", "object_pos", "fingertips", "state"):
+        np.testing.assert_allclose(np.asarray(batched.obs[key][1]), np.asarray(single.obs[key]),
+                                   rtol=1e-5, atol=1e-6)
+    np.testing.assert_allclose(float(batched.reward[1]), float(single.reward), rtol=1e-5, atol=1e-6)
+
+
+def test_each_world_gets_its_own_object(env, vreset, vstep):
+    """Sphere and box differ in the physics: a box rests on 4 table contacts, a sphere on fewer."""
+    s = vreset(jax.random.split(jax.random.PRNGKey(6), 4), jnp.array([0, 1, 0, 1]))
+    a = jnp.zeros((4, env.action_size)).at[:, 1].set(1.0)  # lift the arm out of the way
+    for _ in range(5):
+        s = vstep(s, a)
+    n = np.asarray(s.metrics["contacts_active"])
+    assert n[1] == n[3] == 4 and n[0] < 4 and n[2] < 4, n
+    # and the surface distance of one probe point differs by the object's shape
+    probe = jnp.array([[0.0, 0.0, 0.07]])  # 1 cm above the sphere (6 cm), 3 cm above the box (4 cm)
+    d = [float(env.surface_distance(probe + s.obs["object_pos"][i] * jnp.array([1, 1, 0]),
+                                    jax.tree.map(lambda x: x[i], s.data), i % 2)[0]) for i in (0, 1)]
+    top = float(env.bank.render_tris[0, :, :, 2].max())  # the 32-vertex sphere hull's top
+    assert 0.07 - top - 1e-4 <= d[0] <= 0.07 - top + 0.005, (d, top)
+    np.testing.assert_allclose(d[1], 0.03, atol=5e-4)  # the box sinks ~0.2 mm into the table
+
+
+def test_nan_world_is_reset_others_untouched(env, vreset, vstep):
+    s = vreset(jax.random.split(jax.random.PRNGKey(7), 2), jnp.array([0, 1]))
+    a = jnp.zeros((2, env.action_size))
+    clean = vstep(s, a)
+    bad = s.replace(data=s.data.replace(qvel=s.data.qvel.at[1, 3].set(jnp.nan)))
+    out = vstep(bad, a)
+    assert np.asarray(out.metrics["nan_reset"]).tolist() == [0.0, 1.0]
+    assert np.asarray(out.done).tolist() == [0.0, 1.0]
+    assert np.isfinite(np.asarray(out.data.qpos)).all() and np.isfinite(np.asarray(out.obs["state"])).all()
+    np.testing.assert_array_equal(np.asarray(out.data.qpos[1]), np.asarray(s.info["qpos_start"][1]))
+    np.testing.assert_array_equal(np.asarray(out.data.qpos[0]), np.asarray(clean.data.qpos[0]))
+    # the restarted world steps on normally
+    again = vstep(out, a)
+    assert np.isfinite(np.asarray(again.data.qpos)).all()
+    assert np.asarray(again.metrics["nan_reset"]).tolist() == [0.0, 0.0]
+
+
+@pytest.fixture(scope="module")
+def scripted(env):
+    """Scripted grasps of the sphere, 320 steps (lift done by ~140, then held)."""
+    script = ScriptedGrasp(env)
+    n = 6
+    params = batch(default_params(), n)
+    run = jax.jit(lambda r: rollout(env, script, r, jnp.zeros(n, jnp.int32), params, steps=320))
+    return run(jax.random.PRNGKey(0))
+
+
+def test_closed_grasp_holds_object_200_steps(scripted):
+    _, traj = scripted
+    z = np.asarray(traj["state"][:, :, 32])  # object z (qpos order: f_pro 30, object pos 3)
+    lifted = z[120] > 0.1
+    held = (z[120:320] > 0.08).all(axis=0)
+    # the scripted grasp is not perfect (some worlds drop the ball), but under the env's
+    # solver settings a closed grasp must hold a 0.5 kg object in several worlds
+    assert held.sum() >= 2, (lifted, z[120:320].min(axis=0))
+
+
+def test_reward_terms_and_success_counter(env, scripted):
+    final, traj = scripted
+    reward = np.asarray(traj["reward"])
+    st = np.asarray(traj["state"])
+    lifted = st[150, :, 32] > 0.1
+    w = int(np.argmax(lifted))
+    # closing the hand on a lifted object beats an open hand far away (step 0)
+    assert reward[150, w] > reward[0, w] + 0.5
+    # success counter: steps within 3 cm of the target (recomputed from the trajectory)
+    obj = st[1:, :, 30:33]
+    target = np.asarray(final.info["target_pos"])[None]
+    near = (np.linalg.norm(obj - target, axis=-1) < 0.03)
+    counted = np.asarray(final.info["success_count"])
+    np.testing.assert_array_equal(near.sum(0) + (np.linalg.norm(np.asarray(final.obs["object_pos"]) - target[0], axis=-1) < 0.03), counted)
+    np.testing.assert_array_equal(np.asarray(final.metrics["success"]), (counted >= 50).astype(np.float32))
+    assert np.asarray(final.metrics["success"]).sum() >= 1
