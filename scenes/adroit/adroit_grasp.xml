@@ -32,7 +32,7 @@
     <light name="key" directional="true" diffuse="0.7 0.7 0.7" pos="-1 -1 4" dir="1 1 -4"/>
     <camera name="fixed" pos="0 -0.7 0.7" quat="0.92388 0.382683 0 0" fovy="45"/>
     <!-- table: an infinite collision plane at z = 0 for the object (bit 2) and a finite box to draw -->
-    <geom name="table_plane" type="plane" size="0.45 0.45 0.01" contype="0" conaffinity="2" group="3" rgba="0 0 0 0"/>
+    <geom name="table_plane" type="plane" size="0.45 0.45 0.01" contype="0" conaffinity="2" group="5" rgba="0 0 0 0"/>
     <geom name="table" type="box" size="0.45 0.45 0.025" pos="0 0 -0.025" group="1" rgba="0.62 0.55 0.47 1"/>
 
     <body name="forearm" pos="0 -0.7 0.2" euler="-1.57 0 3.14">
