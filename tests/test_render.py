@@ -1,0 +1,137 @@
+"""Ray-cast renderer: analytic scenes, MuJoCo's own renderer as reference, batching."""
+
+import jax
+import jax.numpy as jnp
+import mujoco
+import numpy as np
+import pytest
+
+from interrep_mjx.render import BACKGROUND, HAND, OBJECT, OTHER, Renderer
+
+ANALYTIC = """
+<mujoco>
+  <worldbody>
+    <camera name="cam" pos="0 0 0" fovy="60"/>
+    <geom name="ball" type="sphere" size="0.1" pos="0 0 -1" rgba="1 0 0 1"/>
+    <geom name="brick" type="box" size="0.05 0.05 0.05" pos="0.3 0 -1" rgba="0 1 0 1"/>
+    <geom name="rod" type="capsule" size="0.02 0.1" pos="-0.3 0 -1" euler="0 90 0" rgba="0 0 1 1"/>
+  </worldbody>
+</mujoco>"""
+
+SQUARE = np.array([[[-0.1, -0.1, 0], [0.1, -0.1, 0], [0.1, 0.1, 0]],
+                   [[-0.1, -0.1, 0], [0.1, 0.1, 0], [-0.1, 0.1, 0]]])[None]  # (1, 2, 3, 3)
+
+
+def _analytic(size=65):
+    m = mujoco.MjModel.from_xml_string(ANALYTIC)
+    d = mujoco.MjData(m)
+    mujoco.mj_forward(m, d)
+    ren = Renderer(m, SQUARE, np.ones((1, 2), bool), np.array([[1, 1, 0, 1.0]]), np.array([-1]), 0,
+                   width=size, height=size, camera="cam", hand_root=None, window=size)
+    return m, d, ren
+
+
+def test_analytic_depths_and_ids():
+    m, d, ren = _analytic()
+    # the square object sits 2 m away, up and right of the ball, facing the camera
+    obj_pos = jnp.array([0.0, 0.35, -2.0])
+    rgb, depth, seg, label = jax.jit(ren.render)(jnp.asarray(d.geom_xpos),
+                                                 jnp.asarray(d.geom_xmat.reshape(-1, 3, 3)),
+                                                 obj_pos, jnp.eye(3), 0)
+    depth, seg, label = map(np.asarray, (depth, seg, label))
+    uv = lambda p: (int(32 + ren.camera.focal * p[0] / -p[2]), int(32 - ren.camera.focal * p[1] / -p[2]))
+    u, v = uv((0, 0, -1))
+    assert seg[v, u] == 0 and label[v, u] == OTHER
+    np.testing.assert_allclose(depth[v, u], 0.9, atol=1e-4)            # sphere front at z = -0.9
+    u, v = uv((0.3, 0, -1))
+    assert seg[v, u] == 1
+    np.testing.assert_allclose(depth[v, u], 0.95, atol=1e-4)           # box face at z = -0.95
+    u, v = uv((-0.3, 0, -1))
+    assert seg[v, u] == 2
+    np.testing.assert_allclose(depth[v, u], 0.98, atol=2e-3)           # capsule (r 2 cm) front
+    u, v = uv((0.0, 0.35, -2.0))
+    assert label[v, u] == OBJECT and seg[v, u] == -1
+    np.testing.assert_allclose(depth[v, u], 2.0, atol=1e-4)
+    assert label[0, 0] == BACKGROUND and depth[0, 0] == ren.look.far
+    # the sphere's image is a disc of the projected radius (f * r / sqrt(d^2 - r^2))
+    r_px = ren.camera.focal * 0.1 / np.sqrt(1 - 0.01)
+    area = (seg == 0).sum()
+    assert abs(area - np.pi * r_px ** 2) < 2 * np.pi * r_px, (area, np.pi * r_px ** 2)
+    # Lambert shading: the sphere is brightest where its normal faces the light
+    red = np.asarray(rgb)[..., 0][seg == 0]
+    assert red.max() > red.min() + 0.3
+
+
+def test_unsupported_geoms_are_refused():
+    xml = ANALYTIC.replace('type="sphere" size="0.1"', 'type="cylinder" size="0.1 0.1"')
+    m = mujoco.MjModel.from_xml_string(xml)
+    with pytest.raises(ValueError, match="cylinder|CYLINDER"):
+        Renderer(m, SQUARE, np.ones((1, 2), bool), np.ones((1, 4)), np.array([-1]), 0, 32, 32, "cam",
+                 hand_root=None)
+
+
+def _adroit_pose(env):
+    mj = env.bank.mj_models[1]
+    d = mujoco.MjData(mj)
+    d.qpos[:30] = np.r_[0.0, 0.05, 0.17, 0.25, 0.1, 0.0, 0.3 * np.ones(24)]
+    d.qpos[30:33] = [0.02, -0.02, 0.0]
+    d.qpos[33:37] = [np.cos(0.3), 0, 0, np.sin(0.3)]
+    mujoco.mj_forward(mj, d)
+    return mj, d
+
+
+def test_matches_mujoco_renderer(env):
+    mj, d = _adroit_pose(env)
+    size = 64
+    try:
+        ref = mujoco.Renderer(mj, size, size)
+    except Exception as e:  # no OpenGL (OSMesa/EGL) on this machine
+        pytest.skip(f"MuJoCo's reference renderer cannot start here: {type(e).__name__}: {e}")
+    opt = mujoco.MjvOption()
+    opt.geomgroup[:] = [1, 1, 1, 1, 0, 0]  # visible groups + the object's hulls (group 3)
+    try:
+        ref.enable_depth_rendering()
+        ref.update_scene(d, "fixed", scene_option=opt)
+        ref_depth = ref.render().copy()
+        ref.disable_depth_rendering()
+        ref.enable_segmentation_rendering()
+        ref.update_scene(d, "fixed", scene_option=opt)
+        ref_seg = ref.render()[..., 0].copy()
+    finally:
+        ref.close()
+    ren = Renderer.for_env(env, size, size)
+    _, depth, _, label = jax.jit(ren.render)(
+        jnp.asarray(d.geom_xpos), jnp.asarray(d.geom_xmat.reshape(-1, 3, 3)),
+        jnp.asarray(d.xpos[ren.object_body]), jnp.asarray(d.xmat[ren.object_body].reshape(3, 3)), 1)
+    depth, label = np.asarray(depth), np.asarray(label)
+    hand = np.isin(mj.geom_bodyid, np.flatnonzero(_hand_bodies(mj)))
+    lab = np.where(hand, HAND, OTHER)
+    lab[env.bank.slot_geoms] = OBJECT
+    ref_label = np.where(ref_seg >= 0, lab[np.maximum(ref_seg, 0)], BACKGROUND)
+    assert (ref_label == HAND).sum() > 20 and (ref_label == OBJECT).sum() > 10
+    pad = np.pad(ref_label, 1, mode="edge")
+    interior = np.all([pad[1 + dv:size + 1 + dv, 1 + du:size + 1 + du] == ref_label
+                       for dv in (-1, 0, 1) for du in (-1, 0, 1)], axis=0)
+    assert (label == ref_label)[interior].mean() >= 0.99
+    both = (label != BACKGROUND) & (ref_label != BACKGROUND)
+    assert (np.abs(depth - ref_depth)[both] < 2e-3).mean() >= 0.99
+
+
+def _hand_bodies(mj):
+    from interrep_mjx.render.renderer import _subtree
+    return _subtree(mj, mj.body("forearm").id)
+
+
+def test_vmap_over_worlds_equals_single(env, vreset, vstep):
+    ren = Renderer.for_env(env, 32, 32)
+    s = vreset(jax.random.split(jax.random.PRNGKey(0), 3), jnp.array([0, 1, 1]))
+    a = jnp.zeros((3, env.action_size)).at[:, 2].set(0.5)
+    for _ in range(3):
+        s = vstep(s, a)
+    batched = jax.jit(jax.vmap(ren.render_data))(s.data, s.info["object_id"])
+    one = jax.jit(ren.render_data)(jax.tree.map(lambda x: x[2], s.data), s.info["object_id"][2])
+    for b, o in zip(batched[:2], one[:2]):  # rgb, depth
+        np.testing.assert_allclose(np.asarray(b[2]), np.asarray(o), atol=1e-4)
+    for b, o in zip(batched[2:], one[2:]):  # seg, label: a grazing ray may flip in the last bit
+        assert (np.asarray(b[2]) == np.asarray(o)).mean() > 0.998
+    assert (np.asarray(batched[3]) == OBJECT).any() and (np.asarray(batched[3]) == HAND).any()
