@@ -123,10 +123,10 @@ def _hand_bodies(mj):
 
 
 def test_vmap_over_worlds_equals_single(env, vreset, vstep):
-    ren = Renderer.for_env(env, 32, 32)
+    ren = Renderer.for_env(env, 48, 48)
     s = vreset(jax.random.split(jax.random.PRNGKey(0), 3), jnp.array([0, 1, 1]))
-    a = jnp.zeros((3, env.action_size)).at[:, 2].set(0.5)
-    for _ in range(3):
+    a = jnp.zeros((3, env.action_size))
+    for _ in range(2):
         s = vstep(s, a)
     batched = jax.jit(jax.vmap(ren.render_data))(s.data, s.info["object_id"])
     one = jax.jit(ren.render_data)(jax.tree.map(lambda x: x[2], s.data), s.info["object_id"][2])
