@@ -125,8 +125,8 @@ def _hand_bodies(mj):
 def test_vmap_over_worlds_equals_single(env, vreset, vstep):
     ren = Renderer.for_env(env, 48, 48)
     s = vreset(jax.random.split(jax.random.PRNGKey(0), 3), jnp.array([0, 1, 1]))
-    a = jnp.zeros((3, env.action_size))
-    for _ in range(2):
+    a = jnp.zeros((3, env.action_size)).at[:, 1].set(1.0).at[:, 2].set(-1.0)  # hand up and back
+    for _ in range(10):  # (at reset the hand hides the object from the fixed camera)
         s = vstep(s, a)
     batched = jax.jit(jax.vmap(ren.render_data))(s.data, s.info["object_id"])
     one = jax.jit(ren.render_data)(jax.tree.map(lambda x: x[2], s.data), s.info["object_id"][2])
