@@ -1,0 +1,112 @@
+"""Frozen image encoders behind one interface: images (B, H, W, 3) in [0, 1] -> tokens (B, T, C).
+
+Weights: a path to an orbax checkpoint written by ``vision.pretrain`` (or by
+``save_encoder``), a PyTorch ``.pth`` (timm/MVP ViT or torchvision ResNet-50),
+"default" (the project's own MAE weights if present, else random init with a
+loud warning), or None (random init).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import sys
+from pathlib import Path
+from typing import Any, Callable
+
+import jax
+import jax.numpy as jnp
+
+from interrep_mjx.vision.checkpoints import (CheckpointError, read_torch_state_dict, resnet50_from_torch,
+                                             vit_from_torch)
+from interrep_mjx.vision.vit import ResNet50, ViT
+
+ENCODERS = ("vit_s16", "resnet50")
+
+
+def default_weights_path() -> Path:
+    """$INTERREP_MJX_WEIGHTS, else weights/vit_s16_mae in the repository."""
+    env = os.environ.get("INTERREP_MJX_WEIGHTS")
+    return Path(env) if env else Path(__file__).resolve().parents[2] / "weights" / "vit_s16_mae"
+
+
+@dataclasses.dataclass(frozen=True)
+class Encoder:
+    """A frozen encoder. ``apply(variables, images) -> tokens``; ``__call__`` binds the variables."""
+
+    kind: str
+    module: Any
+    variables: Any
+    dim: int
+    grid: int
+    image_size: int
+    source: str
+
+    def __call__(self, images: jax.Array) -> jax.Array:
+        return self.module.apply(jax.lax.stop_gradient(self.variables), images)
+
+
+def _module(kind: str, dtype, attention: str | None, image_size: int):
+    if kind == "vit_s16":
+        return ViT(img_size=image_size, dtype=dtype, attention_impl=attention), 384, image_size // 16
+    if kind == "resnet50":
+        return ResNet50(dtype=dtype), 2048, image_size // 32
+    raise ValueError(f"unknown encoder {kind!r}; have {list(ENCODERS)}")
+
+
+def save_encoder(path: str | Path, variables: Any) -> None:
+    """Writes encoder variables as an orbax checkpoint (directory)."""
+    import orbax.checkpoint as ocp
+    path = Path(path).resolve()
+    ckpt = ocp.StandardCheckpointer()
+    ckpt.save(path, variables, force=True)
+    ckpt.wait_until_finished()
+
+
+def _restore(path: Path, like: Any) -> Any:
+    import orbax.checkpoint as ocp
+    try:
+        return ocp.StandardCheckpointer().restore(path.resolve(), jax.tree.map(jnp.zeros_like, like))
+    except Exception as e:
+        raise CheckpointError(f"{path}: cannot restore encoder weights ({type(e).__name__}: {e})") from e
+
+
+def make_encoder(kind: str = "vit_s16", weights: str | Path | None = "default", dtype: Any = jnp.float32,
+                 attention: str | None = None, image_size: int = 224, seed: int = 0) -> Encoder:
+    """Builds an encoder. dtype: jnp.float32 or jnp.bfloat16 (GPU inference path);
+    attention: None (XLA) or "cudnn" (fused attention, GPU + bf16)."""
+    module, dim, grid = _module(kind, dtype, attention, image_size)
+    variables = module.init(jax.random.PRNGKey(seed), jnp.zeros((1, image_size, image_size, 3)))
+    source = "random init"
+    path = default_weights_path() if weights == "default" and kind == "vit_s16" else weights
+    if weights == "default" and (path is None or not Path(path).exists()):
+        print(f"interrep_mjx: WARNING: no pretrained {kind} weights at {path}; using RANDOM encoder "
+              "weights. Train some with `python -m interrep_mjx.vision.pretrain` or pass --encoder PATH.",
+              file=sys.stderr)
+    elif path is not None:
+        path = Path(path)
+        if path.suffix in (".pth", ".pt"):
+            sd = read_torch_state_dict(path)
+            if kind == "vit_s16":
+                params, report = vit_from_torch(variables["params"], sd)
+                variables = {"params": params}
+            else:
+                variables, report = resnet50_from_torch(variables, sd)
+            if report.unexpected:
+                print(f"interrep_mjx: {path}: {report}", file=sys.stderr)
+        elif path.exists():
+            variables = _restore(path, variables)
+        else:
+            raise CheckpointError(f"{path}: no such encoder checkpoint")
+        source = str(path)
+    variables = jax.tree.map(lambda x: jnp.asarray(x, jnp.float32), variables)
+    return Encoder(kind, module, variables, dim, grid, image_size, source)
+
+
+def encoder_from_fn(fn: Callable[[jax.Array], jax.Array], dim: int, grid: int, image_size: int,
+                    name: str = "custom") -> Encoder:
+    """Wraps any ``f(images) -> tokens (B, 1 + grid**2, dim)`` as an Encoder."""
+    class _Fn:
+        def apply(self, _, images):
+            return fn(images)
+    return Encoder(name, _Fn(), {}, dim, grid, image_size, "user function")
