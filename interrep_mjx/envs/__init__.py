@@ -8,7 +8,7 @@ import ml_collections
 
 from interrep_mjx.assets.pipeline import ObjectAsset
 from interrep_mjx.envs.base import MjxEnv, State
-from interrep_mjx.envs import grasp
+from interrep_mjx.envs import grasp, point
 
 
 def _grasp(hand: str):
@@ -20,6 +20,7 @@ def _grasp(hand: str):
 
 _REGISTRY: dict[str, tuple[Callable, Callable]] = {
     "adroit_grasp": (grasp.default_config, _grasp("adroit")),
+    "point_reach": (point.default_config, lambda objects, config: point.PointReach(config)),
 }
 
 
@@ -43,7 +44,7 @@ def make_env(name: str, objects: Sequence[ObjectAsset] | None = None,
         cfg = config
     elif config:
         cfg.update(config)
-    if objects is None:
+    if objects is None and name != "point_reach":
         from interrep_mjx.assets import default_objects
         objects = default_objects()
     return _REGISTRY[name][1](objects, cfg)

@@ -1,0 +1,137 @@
+"""Policy, value and projection networks (Flax), Gaussian log-probabilities and KL.
+
+Observation (paper Eq. 8): o = [FC128(f_pro), FC128(f_vis)] — one Dense + ReLU
+per input; trained by BC, then frozen for RL. f_vis is absent for Proprio.
+Policy: 3-layer ReLU MLP on o -> action mean; state-independent log-std
+(init 0, floored at -3). Value: 3-layer ReLU MLP on o -> scalar.
+Inputs are standardised first by a fixed ``Normalizer`` (statistics of the
+demonstrations, or running statistics for PPO).
+"""
+
+from __future__ import annotations
+
+from typing import Sequence
+
+import flax.linen as nn
+import jax
+import jax.numpy as jnp
+from flax import struct
+
+LOG_STD_MIN = -3.0
+
+
+@struct.dataclass
+class Normalizer:
+    """Per-dimension mean/std of f_pro (P,) and f_vis (V,); count for running updates."""
+
+    pro_mean: jax.Array
+    pro_std: jax.Array
+    vis_mean: jax.Array
+    vis_std: jax.Array
+    count: jax.Array
+
+    @classmethod
+    def identity(cls, pro_dim: int, vis_dim: int) -> "Normalizer":
+        return cls(jnp.zeros(pro_dim), jnp.ones(pro_dim), jnp.zeros(vis_dim), jnp.ones(vis_dim), jnp.zeros(()))
+
+    @classmethod
+    def fit(cls, pro: jax.Array, vis: jax.Array) -> "Normalizer":
+        """From samples pro (N, P), vis (N, V)."""
+        std = lambda x: jnp.maximum(x.std(0), 1e-3)
+        return cls(pro.mean(0), std(pro), vis.mean(0), std(vis), jnp.asarray(pro.shape[0], jnp.float32))
+
+    def update(self, pro: jax.Array, vis: jax.Array) -> "Normalizer":
+        """Running update with a batch (N, P), (N, V) (parallel Welford on mean and variance)."""
+        n = pro.shape[0]
+        total = self.count + n
+
+        def merge(mean, std, x):
+            bm, bv = x.mean(0), x.var(0)
+            delta = bm - mean
+            m = mean + delta * n / total
+            var = (std ** 2 * self.count + bv * n + delta ** 2 * self.count * n / total) / total
+            return m, jnp.maximum(jnp.sqrt(var), 1e-3)
+
+        pm, ps = merge(self.pro_mean, self.pro_std, pro)
+        vm, vs = merge(self.vis_mean, self.vis_std, vis)
+        return Normalizer(pm, ps, vm, vs, total)
+
+    def __call__(self, pro: jax.Array, vis: jax.Array) -> tuple[jax.Array, jax.Array]:
+        clip = lambda x: jnp.clip(x, -10.0, 10.0)
+        return clip((pro - self.pro_mean) / self.pro_std), clip((vis - self.vis_mean) / self.vis_std)
+
+
+class Projector(nn.Module):
+    """[FC(f_pro), FC(f_vis)] with ReLU; (..., P), (..., V) -> (..., width * (1 or 2))."""
+
+    width: int = 128
+
+    @nn.compact
+    def __call__(self, pro: jax.Array, vis: jax.Array) -> jax.Array:
+        parts = [nn.relu(nn.Dense(self.width, name="pro")(pro))]
+        if vis.shape[-1] > 0:
+            parts.append(nn.relu(nn.Dense(self.width, name="vis")(vis)))
+        return jnp.concatenate(parts, -1)
+
+
+class MLP(nn.Module):
+    """ReLU MLP: len(hidden) hidden layers + a linear output layer."""
+
+    hidden: Sequence[int]
+    out: int
+    out_scale: float = 1.0
+
+    @nn.compact
+    def __call__(self, x: jax.Array) -> jax.Array:
+        for i, h in enumerate(self.hidden):
+            x = nn.relu(nn.Dense(h, name=f"hidden_{i}")(x))
+        init = nn.initializers.variance_scaling(self.out_scale, "fan_in", "truncated_normal")
+        return nn.Dense(self.out, kernel_init=init, name="out")(x)
+
+
+@struct.dataclass
+class Networks:
+    """Static network definitions (no parameters)."""
+
+    projector: Projector = struct.field(pytree_node=False)
+    policy: MLP = struct.field(pytree_node=False)
+    value: MLP = struct.field(pytree_node=False)
+
+
+def make_networks(action_size: int, hidden: Sequence[int] = (256, 256), width: int = 128) -> Networks:
+    return Networks(Projector(width), MLP(tuple(hidden), action_size, 0.01), MLP(tuple(hidden), 1))
+
+
+def init_params(nets: Networks, key: jax.Array, pro_dim: int, vis_dim: int, action_size: int) -> dict:
+    """{'proj', 'pi', 'log_std', 'v'} parameters."""
+    k1, k2, k3 = jax.random.split(key, 3)
+    proj = nets.projector.init(k1, jnp.zeros((1, pro_dim)), jnp.zeros((1, vis_dim)))
+    feat = nets.projector.apply(proj, jnp.zeros((1, pro_dim)), jnp.zeros((1, vis_dim)))
+    return dict(proj=proj, pi=nets.policy.init(k2, feat), log_std=jnp.zeros(action_size),
+                v=nets.value.init(k3, feat))
+
+
+def features(nets: Networks, params: dict, norm: Normalizer, pro: jax.Array, vis: jax.Array) -> jax.Array:
+    p, v = norm(pro, vis)
+    return nets.projector.apply(params["proj"], p, v)
+
+
+def policy_dist(nets: Networks, params: dict, feat: jax.Array) -> tuple[jax.Array, jax.Array]:
+    """(mean (..., A), log_std (A,)) of the Gaussian policy on projected features."""
+    return nets.policy.apply(params["pi"], feat), jnp.maximum(params["log_std"], LOG_STD_MIN)
+
+
+def value(nets: Networks, params: dict, feat: jax.Array) -> jax.Array:
+    return nets.value.apply(params["v"], feat)[..., 0]
+
+
+def log_prob(mean: jax.Array, log_std: jax.Array, action: jax.Array) -> jax.Array:
+    """(...,) log N(action; mean, exp(log_std)^2), summed over action dims."""
+    z = (action - mean) * jnp.exp(-log_std)
+    return -0.5 * jnp.sum(z * z, -1) - jnp.sum(log_std) - 0.5 * action.shape[-1] * jnp.log(2 * jnp.pi)
+
+
+def gaussian_kl(mean0, log_std0, mean1, log_std1) -> jax.Array:
+    """(...,) KL(N0 || N1) of diagonal Gaussians, summed over action dims."""
+    var0, var1 = jnp.exp(2 * log_std0), jnp.exp(2 * log_std1)
+    return jnp.sum(log_std1 - log_std0 + (var0 + (mean0 - mean1) ** 2) / (2 * var1) - 0.5, -1)

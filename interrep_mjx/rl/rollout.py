@@ -1,0 +1,101 @@
+"""Batched rollouts (nested lax.scan) and generalised advantage estimation.
+
+The visual feature is recomputed every ``render_every`` env steps (paper: a new
+image every 5 steps): the outer scan runs over render ticks and calls the
+visual pipeline (render -> encode -> feature) once per tick; the inner scan
+steps all worlds ``render_every`` times with that feature held.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Callable, NamedTuple
+
+import jax
+import jax.numpy as jnp
+
+from interrep_mjx.rl.networks import Networks, Normalizer, features, log_prob, policy_dist
+
+
+@dataclasses.dataclass(frozen=True)
+class Observer:
+    """Policy inputs of an env. visual: fn(data (B, ...), object_id (B,), key) -> (B, vis_dim),
+    or None for proprioception only."""
+
+    pro_dim: int
+    vis_dim: int
+    render_every: int = 5
+    visual: Callable | None = None
+
+    def pro(self, state) -> jax.Array:
+        return state.obs["f_pro"]
+
+    def vis(self, state, key: jax.Array) -> jax.Array:
+        if self.visual is None or self.vis_dim == 0:
+            return jnp.zeros(state.obs["f_pro"].shape[:-1] + (0,))
+        return self.visual(state.data, state.info["object_id"], key)
+
+
+class Transition(NamedTuple):
+    pro: jax.Array       # (T, B, P)
+    vis: jax.Array       # (T, B, V)
+    action: jax.Array    # (T, B, A)
+    log_prob: jax.Array  # (T, B)
+    reward: jax.Array    # (T, B)
+    done: jax.Array      # (T, B)
+    success: jax.Array   # (T, B) episode success flag so far
+    nan_reset: jax.Array  # (T, B)
+
+
+def collect(env, observer: Observer, nets: Networks, params: dict, norm: Normalizer, key: jax.Array,
+            num_envs: int, object_ids: jax.Array | None = None, deterministic: bool = False):
+    """One episode in each of num_envs worlds. Returns (Transition of (T, B, ...), final state)."""
+    horizon, every = env.horizon, observer.render_every
+    if horizon % every:
+        raise ValueError(f"horizon {horizon} must be a multiple of render_every {every}")
+    k_reset, k_vis, k_roll = jax.random.split(key, 3)
+    reset = jax.vmap(env.reset)
+    keys = jax.random.split(k_reset, num_envs)
+    state = reset(keys) if object_ids is None else reset(keys, object_ids)
+    vis = observer.vis(state, k_vis)
+
+    def env_step(carry, k):
+        state, vis = carry
+        pro = observer.pro(state)
+        mean, log_std = policy_dist(nets, params, features(nets, params, norm, pro, vis))
+        noise = jnp.zeros_like(mean) if deterministic else jax.random.normal(k, mean.shape)
+        action = mean + jnp.exp(log_std) * noise
+        nxt = jax.vmap(env.step)(state, action)
+        tr = Transition(pro, vis, action, log_prob(mean, log_std, action), nxt.reward, nxt.done,
+                        nxt.metrics["success"], nxt.metrics.get("nan_reset", jnp.zeros_like(nxt.reward)))
+        return (nxt, vis), tr
+
+    def tick(carry, k):
+        k_steps, k_vis = jax.random.split(k)
+        (state, _), trs = jax.lax.scan(env_step, carry, jax.random.split(k_steps, every))
+        return (state, observer.vis(state, k_vis)), trs
+
+    (state, _), trs = jax.lax.scan(tick, (state, vis), jax.random.split(k_roll, horizon // every))
+    trs = jax.tree.map(lambda x: x.reshape((horizon,) + x.shape[2:]), trs)
+    return trs, state
+
+
+def gae(reward: jax.Array, value: jax.Array, done: jax.Array, gamma: float, lam: float):
+    """Advantages and returns (T, B) from reward, value, done (T, B); no bootstrap past the
+    last step (episodes end at the horizon)."""
+    def body(carry, x):
+        adv_next, v_next = carry
+        r, v, d = x
+        delta = r + gamma * v_next * (1 - d) - v
+        adv = delta + gamma * lam * (1 - d) * adv_next
+        return (adv, v), adv
+
+    zeros = jnp.zeros_like(value[0])
+    _, adv = jax.lax.scan(body, (zeros, zeros), (reward, value, done), reverse=True)
+    return adv, adv + value
+
+
+def episode_metrics(trs: Transition) -> dict:
+    """Per-iteration scalars: mean return, success rate (>= 50 steps near target), NaN resets."""
+    return dict(episode_return=trs.reward.sum(0).mean(), success_rate=trs.success[-1].mean(),
+                nan_resets=trs.nan_reset.sum())

@@ -1,0 +1,255 @@
+"""make_train: DAPG (paper Eq. 7, mjrl NPG) and PPO as one jittable training function.
+
+PureJaxRL shape: ``fns = make_train(config, env, observer, demos)`` gives
+  fns.init(key, params=None, norm=None) -> RunnerState
+  fns.update(runner) -> (runner, metrics)        one iteration: rollouts of all worlds
+                                                 (physics, render every 5 steps, encoder,
+                                                 features), GAE, update — no host round trip
+  fns.train(key) -> (runner, metrics (iters,))   init + lax.scan over iterations
+  fns.evaluate(params, norm, key, object_ids) -> per-world success (deterministic policy)
+All are pure; jit them, and vmap ``init``/``update`` over seeds to train several seeds in
+one compiled program.
+
+DAPG (``algo='dapg'``): policy gradient on whitened GAE advantages plus the demo term
+lambda0 * lambda1^k * max(A) on demonstration (s, a) pairs (Eq. 7; mjrl concatenates both
+sample sets and averages), natural gradient by CG on the Fisher (KL Hessian), step
+alpha = sqrt(2 delta / g^T F^-1 g). ``use_demos=False`` is the from-scratch variant
+(Eq. 10). The value baseline is fitted by Adam on the GAE returns. The projections
+(FC128) are frozen (trained by BC).
+PPO (``algo='ppo'``): clipped surrogate, value loss, running observation normalisation;
+the projections train too unless ``freeze_projection``.
+A non-finite loss or update leaves the parameters unchanged and counts in ``nan_skipped``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any, Callable, NamedTuple
+
+import jax
+import jax.numpy as jnp
+import ml_collections
+import optax
+from flax import struct
+from jax.flatten_util import ravel_pytree
+
+from interrep_mjx.rl.networks import (Networks, Normalizer, features, gaussian_kl, init_params, log_prob,
+                                      make_networks, policy_dist, value)
+from interrep_mjx.rl.npg import fisher_vector_product, npg_step
+from interrep_mjx.rl.rollout import Observer, collect, episode_metrics, gae
+
+
+def default_config() -> ml_collections.ConfigDict:
+    return ml_collections.ConfigDict(dict(
+        algo="dapg",
+        num_envs=64,         # trajectories per iteration (paper: 80)
+        num_iters=900,
+        gamma=0.995,
+        gae_lambda=0.97,
+        hidden=(256, 256),
+        projection_width=128,
+        # DAPG / NPG (paper + mjrl)
+        use_demos=True,
+        lambda0=0.1,
+        lambda1=0.95,
+        npg_delta=0.05,
+        cg_iters=10,
+        cg_damping=1e-4,
+        vf_lr=1e-3,
+        vf_epochs=2,
+        vf_minibatches=8,
+        # PPO (Brax-style defaults)
+        ppo_lr=3e-4,
+        ppo_epochs=4,
+        ppo_minibatches=4,
+        ppo_clip=0.2,
+        ppo_entropy=0.0,
+        ppo_vf_coef=0.5,
+        ppo_max_grad_norm=0.5,
+        freeze_projection=False,
+    ))
+
+
+class Demos(NamedTuple):
+    """Demonstration (s, a) pairs: pro (N, P), vis (N, V), action (N, A)."""
+
+    pro: jax.Array
+    vis: jax.Array
+    action: jax.Array
+
+
+@struct.dataclass
+class RunnerState:
+    params: dict
+    opt_state: Any
+    norm: Normalizer
+    key: jax.Array
+    iteration: jax.Array
+
+
+@dataclasses.dataclass(frozen=True)
+class TrainFns:
+    init: Callable
+    update: Callable
+    train: Callable
+    evaluate: Callable
+    nets: Networks
+
+
+def _select(ok, new, old):
+    return jax.tree.map(lambda n, o: jnp.where(ok, n, o), new, old)
+
+
+def _finite(tree) -> jax.Array:
+    return jnp.all(jnp.stack([jnp.isfinite(x).all() for x in jax.tree.leaves(tree)]))
+
+
+def make_train(config: ml_collections.ConfigDict, env, observer: Observer, demos: Demos | None = None
+               ) -> TrainFns:
+    cfg = config
+    if cfg.algo not in ("dapg", "ppo"):
+        raise ValueError(f"algo must be 'dapg' or 'ppo', got {cfg.algo!r}")
+    use_demos = cfg.algo == "dapg" and cfg.use_demos
+    if use_demos and demos is None:
+        raise ValueError("DAPG with demos needs demonstrations (or use_demos=False / --no-demos)")
+    nets = make_networks(env.action_size, cfg.hidden, cfg.projection_width)
+    vf_opt = optax.adam(cfg.vf_lr)
+    ppo_opt = optax.chain(optax.clip_by_global_norm(cfg.ppo_max_grad_norm), optax.adam(cfg.ppo_lr))
+    n = cfg.num_envs
+
+    def init(key, params=None, norm=None) -> RunnerState:
+        k_init, key = jax.random.split(key)
+        if params is None:
+            params = init_params(nets, k_init, observer.pro_dim, observer.vis_dim, env.action_size)
+        if norm is None:
+            norm = Normalizer.identity(observer.pro_dim, observer.vis_dim)
+        opt_state = vf_opt.init(params["v"]) if cfg.algo == "dapg" else ppo_opt.init(params)
+        return RunnerState(params, opt_state, norm, key, jnp.zeros((), jnp.int32))
+
+    def _flat(trs):
+        return jax.tree.map(lambda x: x.reshape((x.shape[0] * x.shape[1],) + x.shape[2:]), trs)
+
+    def _fit_value(params, opt_state, feat, returns, key):
+        def loss(v, f, r):
+            return jnp.mean((nets.value.apply(v, f)[..., 0] - r) ** 2)
+
+        def epoch(carry, k):
+            v, st = carry
+            perm = jax.random.permutation(k, feat.shape[0]).reshape(cfg.vf_minibatches, -1)
+
+            def mb(carry, idx):
+                v, st = carry
+                l, g = jax.value_and_grad(loss)(v, feat[idx], returns[idx])
+                upd, st = vf_opt.update(g, st, v)
+                return (optax.apply_updates(v, upd), st), l
+            (v, st), ls = jax.lax.scan(mb, (v, st), perm)
+            return (v, st), ls.mean()
+
+        (v, opt_state), losses = jax.lax.scan(epoch, (params["v"], opt_state),
+                                             jax.random.split(key, cfg.vf_epochs))
+        return v, opt_state, losses[-1]
+
+    def _dapg(runner: RunnerState, trs, k_vf):
+        params, norm = runner.params, runner.norm
+        feat = jax.lax.stop_gradient(features(nets, params, norm, trs.pro, trs.vis))  # (T, B, F)
+        v = value(nets, params, feat)
+        adv, ret = gae(trs.reward, v, trs.done, cfg.gamma, cfg.gae_lambda)
+        flat = _flat((feat, trs.action, adv, ret))
+        feat_f, act_f, adv_f, ret_f = flat
+        adv_w = (adv_f - adv_f.mean()) / (adv_f.std() + 1e-8)
+        if use_demos:
+            dfeat = features(nets, params, norm, demos.pro, demos.vis)
+            w = cfg.lambda0 * cfg.lambda1 ** runner.iteration.astype(jnp.float32) * adv_w.max()
+            all_feat = jnp.concatenate([feat_f, dfeat])
+            all_act = jnp.concatenate([act_f, demos.action])
+            all_adv = jnp.concatenate([adv_w, jnp.full((dfeat.shape[0],), w)])
+        else:
+            all_feat, all_act, all_adv = feat_f, act_f, adv_w
+        theta0, unravel = ravel_pytree({"pi": params["pi"], "log_std": params["log_std"]})
+
+        def with_theta(theta):
+            return {**params, **unravel(theta)}
+
+        def surrogate(theta):
+            mean, log_std = policy_dist(nets, with_theta(theta), all_feat)
+            return jnp.mean(log_prob(mean, log_std, all_act) * all_adv)
+
+        mean0, log_std0 = policy_dist(nets, params, feat_f)
+        mean0, log_std0 = jax.lax.stop_gradient(mean0), jax.lax.stop_gradient(log_std0)
+
+        def mean_kl(theta):
+            mean, log_std = policy_dist(nets, with_theta(theta), feat_f)
+            return jnp.mean(gaussian_kl(mean0, log_std0, mean, log_std))
+
+        g = jax.grad(surrogate)(theta0)
+        step, info = npg_step(g, fisher_vector_product(mean_kl, theta0, cfg.cg_damping),
+                              cfg.npg_delta, cfg.cg_iters)
+        theta1 = theta0 + step
+        kl = mean_kl(theta1)
+        v_new, opt_state, vf_loss = _fit_value(params, runner.opt_state, feat_f, ret_f, k_vf)
+        new = {**with_theta(theta1), "v": v_new}
+        ok = _finite(new) & jnp.isfinite(surrogate(theta0)) & jnp.isfinite(kl)
+        params = _select(ok, new, params)
+        opt_state = _select(ok, opt_state, runner.opt_state)
+        metrics = dict(kl=kl, vf_loss=vf_loss, surrogate=surrogate(theta0), nan_skipped=1.0 - ok, **info)
+        return params, opt_state, norm, metrics
+
+    def _ppo(runner: RunnerState, trs, key):
+        params, norm = runner.params, runner.norm
+        rows = trs.pro.shape[0] * trs.pro.shape[1]
+        norm = norm.update(trs.pro.reshape(rows, -1), trs.vis.reshape(rows, trs.vis.shape[-1]))
+        feat = features(nets, params, norm, trs.pro, trs.vis)
+        v = value(nets, params, jax.lax.stop_gradient(feat))
+        adv, ret = gae(trs.reward, v, trs.done, cfg.gamma, cfg.gae_lambda)
+        pro, vis, act, old_lp, adv, ret = _flat((trs.pro, trs.vis, trs.action, trs.log_prob, adv, ret))
+
+        def loss(p, idx):
+            pp = jax.tree.map(jax.lax.stop_gradient, p["proj"]) if cfg.freeze_projection else p["proj"]
+            f = features(nets, {**p, "proj": pp}, norm, pro[idx], vis[idx])
+            mean, log_std = policy_dist(nets, p, f)
+            lp = log_prob(mean, log_std, act[idx])
+            a = adv[idx]
+            a = (a - a.mean()) / (a.std() + 1e-8)
+            ratio = jnp.exp(lp - old_lp[idx])
+            pg = -jnp.mean(jnp.minimum(ratio * a, jnp.clip(ratio, 1 - cfg.ppo_clip, 1 + cfg.ppo_clip) * a))
+            vl = jnp.mean((value(nets, p, f) - ret[idx]) ** 2)
+            ent = jnp.sum(log_std + 0.5 * jnp.log(2 * jnp.pi * jnp.e))
+            return pg + cfg.ppo_vf_coef * vl - cfg.ppo_entropy * ent, (pg, vl)
+
+        def epoch(carry, k):
+            p, st = carry
+            perm = jax.random.permutation(k, pro.shape[0]).reshape(cfg.ppo_minibatches, -1)
+
+            def mb(carry, idx):
+                p, st = carry
+                (l, aux), g = jax.value_and_grad(loss, has_aux=True)(p, idx)
+                upd, st_new = ppo_opt.update(g, st, p)
+                p_new = optax.apply_updates(p, upd)
+                ok = jnp.isfinite(l) & _finite(p_new)
+                return (_select(ok, p_new, p), _select(ok, st_new, st)), (l, *aux, 1.0 - ok)
+            (p, st), out = jax.lax.scan(mb, (p, st), perm)
+            return (p, st), out
+
+        (params, opt_state), (l, pg, vl, skipped) = jax.lax.scan(
+            epoch, (params, runner.opt_state), jax.random.split(key, cfg.ppo_epochs))
+        return params, opt_state, norm, dict(loss=l.mean(), pg_loss=pg.mean(), vf_loss=vl.mean(),
+                                             nan_skipped=skipped.sum())
+
+    def update(runner: RunnerState):
+        key, k_roll, k_upd = jax.random.split(runner.key, 3)
+        trs, _ = collect(env, observer, nets, runner.params, runner.norm, k_roll, n)
+        step = _dapg if cfg.algo == "dapg" else _ppo
+        params, opt_state, norm, m = step(runner, trs, k_upd)
+        metrics = {**episode_metrics(trs), **m}
+        return RunnerState(params, opt_state, norm, key, runner.iteration + 1), metrics
+
+    def train(key):
+        runner = init(key)
+        return jax.lax.scan(lambda r, _: update(r), runner, None, length=cfg.num_iters)
+
+    def evaluate(params, norm, key, object_ids):
+        trs, state = collect(env, observer, nets, params, norm, key, object_ids.shape[0], object_ids,
+                             deterministic=True)
+        return trs.success[-1], trs.reward.sum(0)
+
+    return TrainFns(init, update, train, evaluate, nets)

@@ -1,0 +1,102 @@
+"""DAPG/NPG and PPO: linear algebra pieces and short training runs on a fast task."""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from interrep_mjx.envs import make_env
+from interrep_mjx.rl import Demos, Observer, default_config, make_train
+from interrep_mjx.rl.networks import gaussian_kl, init_params, log_prob, make_networks, policy_dist
+from interrep_mjx.rl.npg import conjugate_gradient, fisher_vector_product
+from jax.flatten_util import ravel_pytree
+
+
+def test_conjugate_gradient_solves_spd_system():
+    a = jax.random.normal(jax.random.PRNGKey(0), (8, 8))
+    spd = a @ a.T + 0.5 * jnp.eye(8)
+    b = jax.random.normal(jax.random.PRNGKey(1), (8,))
+    x = conjugate_gradient(lambda v: spd @ v, b, iters=20)
+    np.testing.assert_allclose(np.asarray(spd @ x), np.asarray(b), atol=1e-4)
+
+
+def _tiny_policy():
+    nets = make_networks(action_size=2, hidden=(4,), width=3)
+    params = init_params(nets, jax.random.PRNGKey(2), 3, 0, 2)
+    params["log_std"] = jnp.array([-0.3, 0.2])
+    feat = jax.random.normal(jax.random.PRNGKey(3), (64, 3))
+    theta0, unravel = ravel_pytree({"pi": params["pi"], "log_std": params["log_std"]})
+
+    def dist(theta):
+        return policy_dist(nets, {**params, **unravel(theta)}, feat)
+    return theta0, dist
+
+
+def test_fisher_vector_product_equals_explicit_fisher():
+    theta0, dist = _tiny_policy()
+    m0, s0 = jax.tree.map(jax.lax.stop_gradient, dist(theta0))
+    mean_kl = lambda th: jnp.mean(gaussian_kl(m0, s0, *dist(th)))
+    fvp = fisher_vector_product(mean_kl, theta0, damping=0.0)
+    n = theta0.shape[0]
+    via_fvp = jnp.stack([fvp(e) for e in jnp.eye(n)])
+    # explicit Fisher of a Gaussian policy: E_s[J_mu^T Sigma^-1 J_mu] + 2 I on the log-stds
+    jac_mu = jax.jacfwd(lambda th: dist(th)[0])(theta0)                   # (S, A, n)
+    inv_var = jnp.exp(-2 * s0)
+    fisher = jnp.einsum("san,a,sam->nm", jac_mu, inv_var, jac_mu) / jac_mu.shape[0]
+    jac_s = jax.jacfwd(lambda th: dist(th)[1])(theta0)                    # (A, n)
+    fisher = fisher + 2 * jac_s.T @ jac_s
+    np.testing.assert_allclose(np.asarray(via_fvp), np.asarray(fisher), atol=1e-5)
+    # and the score-function outer product (Monte Carlo) agrees within sampling noise
+    mean, log_std = dist(theta0)
+    acts = mean[None] + jnp.exp(log_std) * jax.random.normal(jax.random.PRNGKey(4), (400,) + mean.shape)
+    score = jax.vmap(lambda a: jax.grad(lambda th: jnp.mean(log_prob(*dist(th), a)) * a.shape[0])(theta0))(acts)
+    mc = jnp.einsum("kn,km->nm", score, score) / (400 * mean.shape[0])
+    rel = np.linalg.norm(np.asarray(mc - fisher)) / np.linalg.norm(np.asarray(fisher))
+    assert rel < 0.5
+
+
+def _point_demos(env, n=32):
+    st = jax.vmap(env.reset)(jax.random.split(jax.random.PRNGKey(5), n))
+    pros, acts = [], []
+    for _ in range(env.horizon):
+        pro = st.obs["f_pro"]
+        a = jnp.clip(2.0 * pro[:, 4:6] - 0.5 * pro[:, 2:4], -1, 1)  # PD controller to the target
+        pros.append(pro)
+        acts.append(a)
+        st = jax.vmap(env.step)(st, a)
+    assert float(st.metrics["success"].mean()) > 0.9
+    pro = jnp.concatenate(pros)
+    return Demos(pro, jnp.zeros((pro.shape[0], 0)), jnp.concatenate(acts))
+
+
+@pytest.fixture(scope="module")
+def point():
+    return make_env("point_reach"), Observer(pro_dim=6, vis_dim=0)
+
+
+@pytest.mark.parametrize("algo", ["dapg", "ppo"])
+def test_training_improves_return(point, algo):
+    env, obs = point
+    cfg = default_config()
+    cfg.update(algo=algo, num_envs=64, num_iters=40, hidden=(64, 64))
+    fns = make_train(cfg, env, obs, _point_demos(env) if algo == "dapg" else None)
+    _, m = jax.jit(fns.train)(jax.random.PRNGKey(0))
+    ret = np.asarray(m["episode_return"])
+    assert ret[-5:].mean() > ret[:5].mean() + 15, ret
+    assert np.asarray(m["nan_skipped"]).sum() == 0
+    if algo == "dapg":
+        # a natural-gradient step moves the policy by about the normalised KL delta (the
+        # quadratic model is exact only for small steps: the first, largest steps overshoot)
+        kl = np.asarray(m["kl"])
+        np.testing.assert_allclose(np.median(kl), cfg.npg_delta, rtol=0.2)
+        assert (np.abs(kl[5:] / cfg.npg_delta - 1) < 0.5).mean() > 0.9, kl
+
+
+def test_dapg_without_demos_runs(point):
+    env, obs = point
+    cfg = default_config()
+    cfg.update(algo="dapg", use_demos=False, num_envs=32, num_iters=3, hidden=(16,))
+    _, m = jax.jit(make_train(cfg, env, obs).train)(jax.random.PRNGKey(1))
+    assert np.isfinite(np.asarray(m["episode_return"])).all()
+    with pytest.raises(ValueError, match="demonstrations"):
+        make_train(default_config(), env, obs, None)
