@@ -80,11 +80,12 @@ def grasp_rate(env, n: int = 64) -> dict:
 
 def main():
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--batches", default="1,64,1024,4096,8192")
-    p.add_argument("--settings", default=",".join(SETTINGS), help=f"comma list of {list(SETTINGS)}")
-    p.add_argument("--settings-batch", type=int, default=4096)
+    p.add_argument("--batches", default="1,256,2048,8192")
+    p.add_argument("--settings", default="stock_newton20_ls50,newton2_ls4,newton1_ls4,cg4_ls8,default_maxcontact32",
+                   help=f"comma list of {list(SETTINGS)} (default solver: taken from the batch sweep)")
+    p.add_argument("--settings-batch", type=int, default=8192)
     p.add_argument("--steps", type=int, default=20)
-    p.add_argument("--grasp-settings", default="default,newton2_ls4,newton1_ls4")
+    p.add_argument("--grasp-settings", default="default,newton2_ls4")
     p.add_argument("--no-grasp", action="store_true")
     p.add_argument("--out", default=None)
     args = p.parse_args()
@@ -113,8 +114,12 @@ def main():
     results["sweeps"]["batch_default_solver"] = rows
     save = lambda: _common.write_json(f"physics_{_common.tag(info)}.json", results, args.out)
     save()  # after each sweep: a run cut short keeps what it measured
-    rows = []
+    same = [r for r in rows if r["batch"] == args.settings_batch]
+    ref = same[0] if same else env_rate(base, args.settings_batch, args.steps)
+    rows = [dict(setting="default", **SETTINGS["default"], **ref)]
     for name in args.settings.split(","):
+        if name == "default":
+            continue
         r = dict(setting=name, **SETTINGS[name], **env_rate(get_env(name), args.settings_batch, args.steps))
         rows.append(r)
         print(r)
@@ -123,7 +128,7 @@ def main():
     one = make_env("adroit_grasp", objects[:1], dict(SETTINGS["default"]))
     results["sweeps"]["object_set_size"] = [
         dict(num_objects=1, **env_rate(one, args.settings_batch, args.steps)),
-        dict(num_objects=len(objects), **env_rate(base, args.settings_batch, args.steps))]
+        dict(num_objects=len(objects), **ref)]
     print(results["sweeps"]["object_set_size"])
     save()
     if not args.no_grasp:
