@@ -69,6 +69,7 @@ def default_config() -> ml_collections.ConfigDict:
         iterations=4,             # see benchmarks/results/physics_*.json and the held-grasp test
         ls_iterations=8,
         max_contact_points=-1,    # MJX numeric; -1 keeps every candidate contact
+        max_geom_pairs=-1,        # MJX numeric: per collision group, test only the k closest pairs
         init_x=(-0.05, 0.05),
         init_y=(-0.05, 0.0),
         init_yaw=(-np.pi, np.pi),
@@ -106,7 +107,7 @@ class GraspEnv(MjxEnv):
         hand = HANDS[cfg.hand]
         options = dict(timestep=cfg.timestep, solver=SOLVERS[cfg.solver], iterations=cfg.iterations,
                        ls_iterations=cfg.ls_iterations)
-        numerics = {"max_contact_points": cfg.max_contact_points} if cfg.max_contact_points > 0 else {}
+        numerics = {k: cfg[k] for k in ("max_contact_points", "max_geom_pairs") if cfg[k] > 0}
         self.bank = ObjectBank(str(scene_path(hand["scene"])), objects, cfg.num_slots, cfg.friction,
                                options, numerics)
         mj = self.bank.mj_model

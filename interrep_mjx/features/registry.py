@@ -56,20 +56,22 @@ def visual_feature(name: str, tokens: jax.Array, label: jax.Array, depth: jax.Ar
     return jnp.zeros((0,), tokens.dtype)
 
 
-def make_visual_pipeline(name: str, renderer, encoder: Callable[[jax.Array], jax.Array], m: int = 64,
-                         n: int = 256, space: str = "image") -> Callable:
-    """Batched env data -> visual features. Returns fn(data (B, ...), object_id (B,), key) -> (B, D).
+def make_visual_pipeline(name: str, renderer, encode: Callable, m: int = 64, n: int = 256,
+                         space: str = "image") -> Callable:
+    """Batched env data -> visual features.
 
-    render (renderer.render_data) -> encode (encoder: images (B, H, W, 3) -> tokens (B, T, C))
-    -> feature, all on device in one program."""
+    encode(variables, images (B, H, W, 3)) -> tokens (B, T, C) (e.g. ``Encoder.module.apply``).
+    Returns fn(data (B, ...), object_id (B,), key, variables) -> (B, D): render
+    (renderer.render_data) -> encode -> feature, all on device in one program. The encoder
+    variables are an argument (not a constant baked into the compiled program)."""
     name = check_feature(name)
     focal = renderer.camera.focal
 
-    def fn(data, object_id, key):
+    def fn(data, object_id, key, variables):
         if name == "proprio":  # nothing to render
             return jnp.zeros((object_id.shape[0], 0))
         rgb, depth, _, label = jax.vmap(renderer.render_data)(data, object_id)
-        tokens = encoder(rgb)
+        tokens = encode(jax.lax.stop_gradient(variables), rgb)
         keys = jax.random.split(key, rgb.shape[0])
         return jax.vmap(lambda t, lb, d, k: visual_feature(name, t, lb, d, k, m, n, space, focal))(
             tokens, label, depth, keys)

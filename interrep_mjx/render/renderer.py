@@ -63,13 +63,16 @@ class Renderer:
       slot_geoms: ids of the object's hull geoms (seg reports the first one).
       object_body: body id of the object. hand_root: name of the hand's root body.
       width, height, camera: image size and MJCF camera name.
-      window: object window size in pixels (default: from the largest object at 0.35 m).
+      window: object window size in pixels; default: the largest object's bounding sphere
+        seen from min_depth (objects on the table or lifted 0.15 m stay >= 0.6 m from the
+        paper's "fixed" camera; an object closer than min_depth is clipped to the window).
     """
 
     def __init__(self, mj_model: mujoco.MjModel, object_tris: np.ndarray, object_valid: np.ndarray,
                  object_rgba: np.ndarray, slot_geoms: np.ndarray, object_body: int,
                  width: int = 224, height: int = 224, camera: str = "fixed",
-                 hand_root: str | None = "forearm", look: Look = Look(), window: int | None = None):
+                 hand_root: str | None = "forearm", look: Look = Look(), window: int | None = None,
+                 min_depth: float = 0.6):
         m = mj_model
         if np.asarray(object_tris).ndim != 4 or np.asarray(object_tris).shape[2:] != (3, 3):
             raise ValueError(f"object_tris must be (objects, F, 3, 3), got {np.shape(object_tris)}")
@@ -112,7 +115,7 @@ class Renderer:
         self._obj_centre = jnp.asarray((lo + hi) / 2, jnp.float32)          # (O, 3) object frame
         radius = float(np.linalg.norm(hi - lo, axis=1).max() / 2)
         if window is None:
-            window = int(np.ceil(2 * radius * self.camera.focal / 0.35)) + 4
+            window = int(np.ceil(2 * radius * self.camera.focal / min_depth)) + 4
         self.window = int(min(window, width, height))
         self._light = -jnp.asarray(look.light_dir, jnp.float32) / np.linalg.norm(look.light_dir)
         self._rays, self._cos = pixel_rays(self.camera)

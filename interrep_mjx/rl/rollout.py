@@ -19,8 +19,8 @@ from interrep_mjx.rl.networks import Networks, Normalizer, features, log_prob, p
 
 @dataclasses.dataclass(frozen=True)
 class Observer:
-    """Policy inputs of an env. visual: fn(data (B, ...), object_id (B,), key) -> (B, vis_dim),
-    or None for proprioception only."""
+    """Policy inputs of an env. visual: fn(data (B, ...), object_id (B,), key, aux) -> (B, vis_dim),
+    or None for proprioception only; aux is the encoder's variables."""
 
     pro_dim: int
     vis_dim: int
@@ -30,10 +30,10 @@ class Observer:
     def pro(self, state) -> jax.Array:
         return state.obs["f_pro"]
 
-    def vis(self, state, key: jax.Array) -> jax.Array:
+    def vis(self, state, key: jax.Array, aux=None) -> jax.Array:
         if self.visual is None or self.vis_dim == 0:
             return jnp.zeros(state.obs["f_pro"].shape[:-1] + (0,))
-        return self.visual(state.data, state.info["object_id"], key)
+        return self.visual(state.data, state.info["object_id"], key, aux)
 
 
 class Transition(NamedTuple):
@@ -48,7 +48,7 @@ class Transition(NamedTuple):
 
 
 def collect(env, observer: Observer, nets: Networks, params: dict, norm: Normalizer, key: jax.Array,
-            num_envs: int, object_ids: jax.Array | None = None, deterministic: bool = False):
+            num_envs: int, object_ids: jax.Array | None = None, deterministic: bool = False, aux=None):
     """One episode in each of num_envs worlds. Returns (Transition of (T, B, ...), final state)."""
     horizon, every = env.horizon, observer.render_every
     if horizon % every:
@@ -57,7 +57,7 @@ def collect(env, observer: Observer, nets: Networks, params: dict, norm: Normali
     reset = jax.vmap(env.reset)
     keys = jax.random.split(k_reset, num_envs)
     state = reset(keys) if object_ids is None else reset(keys, object_ids)
-    vis = observer.vis(state, k_vis)
+    vis = observer.vis(state, k_vis, aux)
 
     def env_step(carry, k):
         state, vis = carry
@@ -73,7 +73,7 @@ def collect(env, observer: Observer, nets: Networks, params: dict, norm: Normali
     def tick(carry, k):
         k_steps, k_vis = jax.random.split(k)
         (state, _), trs = jax.lax.scan(env_step, carry, jax.random.split(k_steps, every))
-        return (state, observer.vis(state, k_vis)), trs
+        return (state, observer.vis(state, k_vis, aux)), trs
 
     (state, _), trs = jax.lax.scan(tick, (state, vis), jax.random.split(k_roll, horizon // every))
     trs = jax.tree.map(lambda x: x.reshape((horizon,) + x.shape[2:]), trs)

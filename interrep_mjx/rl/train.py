@@ -5,8 +5,9 @@ PureJaxRL shape: ``fns = make_train(config, env, observer, demos)`` gives
   fns.update(runner) -> (runner, metrics)        one iteration: rollouts of all worlds
                                                  (physics, render every 5 steps, encoder,
                                                  features), GAE, update — no host round trip
-  fns.train(key) -> (runner, metrics (iters,))   init + lax.scan over iterations
-  fns.evaluate(params, norm, key, object_ids) -> per-world success (deterministic policy)
+  fns.train(key, aux) -> (runner, metrics (iters,))   init + lax.scan over iterations
+  fns.evaluate(params, norm, key, object_ids, aux) -> per-world (success, return), deterministic
+(aux: the frozen encoder variables, carried in RunnerState rather than baked in as constants.)
 All are pure; jit them, and vmap ``init``/``update`` over seeds to train several seeds in
 one compiled program.
 
@@ -85,6 +86,7 @@ class RunnerState:
     norm: Normalizer
     key: jax.Array
     iteration: jax.Array
+    aux: Any = None  # frozen encoder variables (never updated)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -117,14 +119,14 @@ def make_train(config: ml_collections.ConfigDict, env, observer: Observer, demos
     ppo_opt = optax.chain(optax.clip_by_global_norm(cfg.ppo_max_grad_norm), optax.adam(cfg.ppo_lr))
     n = cfg.num_envs
 
-    def init(key, params=None, norm=None) -> RunnerState:
+    def init(key, params=None, norm=None, aux=None) -> RunnerState:
         k_init, key = jax.random.split(key)
         if params is None:
             params = init_params(nets, k_init, observer.pro_dim, observer.vis_dim, env.action_size)
         if norm is None:
             norm = Normalizer.identity(observer.pro_dim, observer.vis_dim)
         opt_state = vf_opt.init(params["v"]) if cfg.algo == "dapg" else ppo_opt.init(params)
-        return RunnerState(params, opt_state, norm, key, jnp.zeros((), jnp.int32))
+        return RunnerState(params, opt_state, norm, key, jnp.zeros((), jnp.int32), aux)
 
     def _flat(trs):
         return jax.tree.map(lambda x: x.reshape((x.shape[0] * x.shape[1],) + x.shape[2:]), trs)
@@ -237,19 +239,19 @@ def make_train(config: ml_collections.ConfigDict, env, observer: Observer, demos
 
     def update(runner: RunnerState):
         key, k_roll, k_upd = jax.random.split(runner.key, 3)
-        trs, _ = collect(env, observer, nets, runner.params, runner.norm, k_roll, n)
+        trs, _ = collect(env, observer, nets, runner.params, runner.norm, k_roll, n, aux=runner.aux)
         step = _dapg if cfg.algo == "dapg" else _ppo
         params, opt_state, norm, m = step(runner, trs, k_upd)
         metrics = {**episode_metrics(trs), **m}
-        return RunnerState(params, opt_state, norm, key, runner.iteration + 1), metrics
+        return RunnerState(params, opt_state, norm, key, runner.iteration + 1, runner.aux), metrics
 
-    def train(key):
-        runner = init(key)
+    def train(key, aux=None):
+        runner = init(key, aux=aux)
         return jax.lax.scan(lambda r, _: update(r), runner, None, length=cfg.num_iters)
 
-    def evaluate(params, norm, key, object_ids):
-        trs, state = collect(env, observer, nets, params, norm, key, object_ids.shape[0], object_ids,
-                             deterministic=True)
+    def evaluate(params, norm, key, object_ids, aux=None):
+        trs, _ = collect(env, observer, nets, params, norm, key, object_ids.shape[0], object_ids,
+                         deterministic=True, aux=aux)
         return trs.success[-1], trs.reward.sum(0)
 
     return TrainFns(init, update, train, evaluate, nets)

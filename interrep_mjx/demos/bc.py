@@ -1,0 +1,47 @@
+"""Behaviour cloning (paper Eq. 6): fit the policy mean and the FC128 projections to demos.
+
+Paper settings: Adam, lr 1e-5, 200 epochs, minibatch 64. The loss is the mean squared
+L2 error between the policy mean and the demo action. The projections are frozen
+afterwards (make_train never updates params['proj'] under DAPG).
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+import optax
+
+from interrep_mjx.rl.networks import Networks, Normalizer, features, policy_dist
+from interrep_mjx.rl.train import Demos
+
+
+def bc_loss(nets: Networks, params: dict, norm: Normalizer, pro, vis, action) -> jax.Array:
+    mean, _ = policy_dist(nets, params, features(nets, params, norm, pro, vis))
+    return jnp.mean(jnp.sum((mean - action) ** 2, -1))
+
+
+def behaviour_clone(nets: Networks, params: dict, norm: Normalizer, demos: Demos, key: jax.Array,
+                    epochs: int = 200, batch: int = 64, lr: float = 1e-5) -> tuple[dict, jax.Array]:
+    """Returns (params with trained 'proj' and 'pi', per-epoch mean loss (epochs,)). Jittable."""
+    n = demos.pro.shape[0]
+    steps = max(n // batch, 1)
+    opt = optax.adam(lr)
+    trainable = {"proj": params["proj"], "pi": params["pi"]}
+
+    def loss(tr, idx):
+        return bc_loss(nets, {**params, **tr}, norm, demos.pro[idx], demos.vis[idx], demos.action[idx])
+
+    def epoch(carry, k):
+        tr, st = carry
+        perm = jax.random.permutation(k, n)[: steps * batch].reshape(steps, -1)
+
+        def mb(carry, idx):
+            tr, st = carry
+            l, g = jax.value_and_grad(loss)(tr, idx)
+            upd, st = opt.update(g, st, tr)
+            return (optax.apply_updates(tr, upd), st), l
+        (tr, st), ls = jax.lax.scan(mb, (tr, st), perm)
+        return (tr, st), ls.mean()
+
+    (trainable, _), losses = jax.lax.scan(epoch, (trainable, opt.init(trainable)), jax.random.split(key, epochs))
+    return {**params, **trainable}, losses

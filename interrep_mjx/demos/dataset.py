@@ -1,0 +1,83 @@
+"""Demonstration dataset: a versioned .npz with everything every feature type needs.
+
+Layout (D demos of T steps; version DATASET_VERSION):
+  object_names (O,) str        names of the object set the ids refer to
+  object_id    (D,) int32
+  qpos         (D, T, nq) f32  full physics state before each action: enough to re-render
+  f_pro        (D, T, P) f32   hand/arm joint positions (the policy's proprioception)
+  action       (D, T, A) f32   actions in [-1, 1]
+  success      (D,) bool       met the success criterion (generated demos keep only True)
+  meta         json            hand, env config, generator, per-object success rate
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+
+DATASET_VERSION = 1
+
+
+class DemoFormatError(ValueError):
+    pass
+
+
+@dataclasses.dataclass
+class DemoSet:
+    object_names: list[str]
+    object_id: np.ndarray
+    qpos: np.ndarray
+    f_pro: np.ndarray
+    action: np.ndarray
+    success: np.ndarray
+    meta: dict
+
+    def __len__(self) -> int:
+        return int(self.object_id.shape[0])
+
+    def subset(self, idx) -> "DemoSet":
+        return DemoSet(self.object_names, self.object_id[idx], self.qpos[idx], self.f_pro[idx],
+                       self.action[idx], self.success[idx], self.meta)
+
+
+def save_demos(path: str | os.PathLike, demos: DemoSet) -> Path:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + ".tmp.npz")
+    np.savez_compressed(tmp, version=DATASET_VERSION, object_names=np.array(demos.object_names),
+                        object_id=demos.object_id.astype(np.int32), qpos=demos.qpos.astype(np.float32),
+                        f_pro=demos.f_pro.astype(np.float32), action=demos.action.astype(np.float32),
+                        success=demos.success.astype(bool), meta=json.dumps(demos.meta))
+    os.replace(tmp, path)
+    return path
+
+
+def load_demos(path: str | os.PathLike) -> DemoSet:
+    path = Path(path)
+    if not path.is_file():
+        raise DemoFormatError(f"{path}: no such demo file")
+    try:
+        z = np.load(path, allow_pickle=False)
+        version = int(z["version"])
+    except Exception as e:
+        raise DemoFormatError(f"{path}: not a demo dataset ({type(e).__name__}: {e})") from e
+    if version != DATASET_VERSION:
+        raise DemoFormatError(f"{path}: dataset version {version}, this code reads {DATASET_VERSION}")
+    return DemoSet([str(s) for s in z["object_names"]], z["object_id"], z["qpos"], z["f_pro"], z["action"],
+                   z["success"], json.loads(str(z["meta"])))
+
+
+def remap_objects(demos: DemoSet, names: list[str]) -> DemoSet:
+    """Re-indexes object ids to another object list; demos of objects not in it are dropped."""
+    index = {n: i for i, n in enumerate(names)}
+    keep = np.array([demos.object_names[i] in index for i in demos.object_id])
+    if not keep.any():
+        raise DemoFormatError(f"no demo is of an object in {names[:5]}...")
+    d = demos.subset(np.flatnonzero(keep))
+    d.object_id = np.array([index[demos.object_names[i]] for i in d.object_id], np.int32)
+    d.object_names = list(names)
+    return d

@@ -1,0 +1,87 @@
+"""Demo generation without human data: batched scripted grasp search, keep the successes.
+
+For every object, ``candidates`` grasp candidates (palm offset, hand yaw, flexion;
+see demos/scripted.py) are rolled out in the batched env at once; the rollouts
+that meet the env's success criterion become demonstrations.
+
+  python -m interrep_mjx.demos.generate --out demos.npz [--objects DIR] [--candidates 32]
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from interrep_mjx.demos.dataset import DemoSet, save_demos
+from interrep_mjx.demos.scripted import ScriptedGrasp, default_params, rollout, sample_params
+
+
+def generate_demos(env, key: jax.Array, candidates: int = 16, keep: int = 8, batch: int = 1024,
+                   verbose: bool = True) -> DemoSet:
+    """Scripted-grasp search over all objects of env; returns the successful rollouts
+    (at most ``keep`` per object) and per-object success rates in meta."""
+    script = ScriptedGrasp(env)
+    n_obj = env.num_objects
+    ids = np.repeat(np.arange(n_obj), candidates)
+    k_params, k_roll = jax.random.split(key)
+    params = sample_params(k_params, len(ids))
+    first = jax.tree.map(lambda d, p: p.at[::candidates].set(d), default_params(), params)  # one default each
+    run = jax.jit(lambda r, i, p: rollout(env, script, r, i, p))
+    out = dict(qpos=[], f_pro=[], action=[], success=[])
+    t0 = time.time()
+    for start in range(0, len(ids), batch):
+        sl = slice(start, start + batch)
+        pad = batch - len(ids[sl]) if len(ids) > batch else 0
+        b_ids = np.concatenate([ids[sl], np.zeros(pad, int)])
+        b_par = jax.tree.map(lambda x: jnp.concatenate([x[sl], jnp.repeat(x[:1], pad, 0)]), first)
+        final, traj = run(jax.random.fold_in(k_roll, start), jnp.asarray(b_ids, jnp.int32), b_par)
+        n = len(ids[sl])
+        out["qpos"].append(np.asarray(traj["qpos"]).swapaxes(0, 1)[:n])
+        out["f_pro"].append(np.asarray(traj["f_pro"]).swapaxes(0, 1)[:n])
+        out["action"].append(np.asarray(traj["action"]).swapaxes(0, 1)[:n])
+        out["success"].append(np.asarray(final.metrics["success"])[:n] > 0)
+        if verbose:
+            print(f"demos: {min(start + batch, len(ids))}/{len(ids)} rollouts, {time.time() - t0:.0f} s",
+                  file=sys.stderr)
+    cat = {k: np.concatenate(v) for k, v in out.items()}
+    rates = {name: float(cat["success"][ids == i].mean()) for i, name in enumerate(env.bank.names)}
+    chosen = np.concatenate([np.flatnonzero(cat["success"] & (ids == i))[:keep] for i in range(n_obj)])
+    meta = dict(hand=env.config.hand, horizon=env.horizon, generator="scripted_grasp_search",
+                candidates_per_object=candidates, success_rate=rates)
+    return DemoSet(list(env.bank.names), ids[chosen].astype(np.int32), cat["qpos"][chosen],
+                   cat["f_pro"][chosen], cat["action"][chosen], cat["success"][chosen], meta)
+
+
+def main(argv=None) -> None:
+    import interrep_mjx  # noqa: F401  (CPU pin)
+    from interrep_mjx.assets import ObjectError, default_objects, load_object_dir
+    from interrep_mjx.envs import make_env
+
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--out", required=True, help="output .npz")
+    p.add_argument("--hand", default="adroit", choices=["adroit"])
+    p.add_argument("--objects", default=None, help="folder of OBJ/STL meshes (default: embedded set)")
+    p.add_argument("--candidates", type=int, default=16, help="grasp candidates per object")
+    p.add_argument("--keep", type=int, default=8, help="demos kept per object")
+    p.add_argument("--batch", type=int, default=1024)
+    p.add_argument("--seed", type=int, default=0)
+    args = p.parse_args(argv)
+    try:
+        objects = load_object_dir(args.objects) if args.objects else default_objects()
+    except ObjectError as e:
+        p.error(str(e))
+    env = make_env(f"{args.hand}_grasp", objects)
+    demos = generate_demos(env, jax.random.PRNGKey(args.seed), args.candidates, args.keep, args.batch)
+    path = save_demos(args.out, demos)
+    for name, rate in demos.meta["success_rate"].items():
+        print(f"{name:24s} scripted success {100 * rate:5.1f} %")
+    print(f"wrote {len(demos)} demos to {path}")
+
+
+if __name__ == "__main__":
+    main()

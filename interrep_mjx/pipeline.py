@@ -1,0 +1,63 @@
+"""Wiring of the whole path env -> render -> encoder -> feature -> policy inputs.
+
+``build_observer`` gives the rollout's Observer for a grasp env and a feature type;
+``demo_inputs`` turns a DemoSet into the (f_pro, f_vis, action) samples that BC and the
+DAPG demo term use, rendering the demo states exactly as the rollouts do (a new image
+every ``render_every`` steps, held in between).
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from mujoco import mjx
+
+from interrep_mjx.demos.dataset import DemoSet
+from interrep_mjx.features import make_visual_pipeline, uses_vision, visual_dim
+from interrep_mjx.render import Renderer
+from interrep_mjx.rl.rollout import Observer
+from interrep_mjx.rl.train import Demos
+from interrep_mjx.vision.encoder import Encoder
+
+
+def build_observer(env, feature: str, encoder: Encoder | None, render_every: int = 5, m: int = 64,
+                   n: int = 256, space: str = "image") -> tuple[Observer, Renderer | None]:
+    """Observer (and renderer) for a GraspEnv: f_pro from the env, f_vis from render+encoder."""
+    if not uses_vision(feature):
+        return Observer(env.num_pro, 0, render_every, None), None
+    if encoder is None:
+        raise ValueError(f"feature {feature!r} needs an image encoder")
+    renderer = Renderer.for_env(env, encoder.image_size, encoder.image_size)
+    visual = make_visual_pipeline(feature, renderer, encoder.module.apply, m, n, space)
+    return Observer(env.num_pro, visual_dim(feature, encoder.dim), render_every, visual), renderer
+
+
+def demo_inputs(env, observer: Observer, demos: DemoSet, aux, key: jax.Array, batch: int = 256) -> Demos:
+    """Flattened demo samples: pro (N, P), vis (N, V), action (N, A) with N = demos x steps."""
+    d, t = demos.f_pro.shape[:2]
+    every = observer.render_every
+    pro = jnp.asarray(demos.f_pro.reshape(d * t, -1))
+    act = jnp.asarray(demos.action.reshape(d * t, -1))
+    if observer.visual is None or observer.vis_dim == 0:
+        return Demos(pro, jnp.zeros((d * t, 0)), act)
+    ticks = np.arange(0, t, every)
+    qpos = demos.qpos[:, ticks].reshape(-1, demos.qpos.shape[-1])      # (d * ticks, nq)
+    ids = np.repeat(demos.object_id, len(ticks))
+    data0 = env._data0
+
+    @jax.jit
+    def vis_of(q, oid, k):
+        data = jax.vmap(lambda qq, o: mjx.kinematics(env.bank.model(o), data0.replace(qpos=qq)))(q, oid)
+        return observer.visual(data, oid, k, aux)
+
+    out = []
+    for i in range(0, len(ids), batch):
+        q, o = qpos[i:i + batch], ids[i:i + batch]
+        pad = batch - len(o)
+        q = np.concatenate([q, np.repeat(q[:1], pad, 0)])
+        o = np.concatenate([o, np.repeat(o[:1], pad, 0)])
+        out.append(np.asarray(vis_of(jnp.asarray(q), jnp.asarray(o, jnp.int32), jax.random.fold_in(key, i)))[:batch - pad])
+    vis = np.concatenate(out).reshape(d, len(ticks), -1)
+    vis = np.repeat(vis, every, axis=1)[:, :t]                            # hold for render_every steps
+    return Demos(pro, jnp.asarray(vis.reshape(d * t, -1)), act)

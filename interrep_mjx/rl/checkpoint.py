@@ -1,0 +1,150 @@
+"""Run directories: JSON config, orbax checkpoints of the runner state, JSONL metrics, plots.
+
+run_dir/
+  config.json          every setting of the run (CLI flags + env and train configs)
+  checkpoints/<iter>/  orbax checkpoints (the encoder variables are not stored: they are
+                       rebuilt from config['encoder'])
+  metrics.jsonl        one line per iteration (mean over seeds and the per-seed values)
+  curves.png           success rate and return vs iteration (paper Fig. 2 style)
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+from typing import Any
+
+import jax
+import numpy as np
+
+# settings that change array shapes or the meaning of a run: a resume must match them
+RESUME_KEYS = ("task", "hand", "algo", "feature", "encoder_kind", "image_size", "num_envs", "seeds",
+               "horizon", "objects", "no_demos")
+
+
+class CheckpointMismatch(ValueError):
+    pass
+
+
+def write_config(run_dir: Path, config: dict) -> None:
+    run_dir.mkdir(parents=True, exist_ok=True)
+    tmp = run_dir / "config.json.tmp"
+    tmp.write_text(json.dumps(config, indent=2, default=str))
+    os.replace(tmp, run_dir / "config.json")
+
+
+def read_config(run_dir: Path) -> dict:
+    path = Path(run_dir) / "config.json"
+    if not path.is_file():
+        raise CheckpointMismatch(f"{run_dir}: no config.json (not a run directory)")
+    try:
+        return json.loads(path.read_text())
+    except json.JSONDecodeError as e:
+        raise CheckpointMismatch(f"{path}: corrupt config ({e})") from e
+
+
+def check_resume(saved: dict, now: dict) -> None:
+    diff = [f"{k}: checkpoint {saved.get(k)!r} vs now {now.get(k)!r}" for k in RESUME_KEYS
+            if json.dumps(saved.get(k), default=str) != json.dumps(now.get(k), default=str)]
+    if diff:
+        raise CheckpointMismatch("cannot resume, the run was made with other settings: " + "; ".join(diff))
+
+
+def _manager(run_dir: Path):
+    import orbax.checkpoint as ocp
+    return ocp.CheckpointManager(Path(run_dir).resolve() / "checkpoints",
+                                 options=ocp.CheckpointManagerOptions(max_to_keep=3, create=True))
+
+
+def _pack(tree: Any) -> Any:
+    """Orbax refuses zero-size arrays (e.g. the visual normaliser of a Proprio run): store a
+    one-element stand-in; _unpack restores the real (empty) leaf from the target structure."""
+    return jax.tree.map(lambda x: np.zeros((1,), np.asarray(x).dtype) if np.size(x) == 0 else x, tree)
+
+
+def _unpack(tree: Any, like: Any) -> Any:
+    return jax.tree.map(lambda x, ref: ref if np.size(ref) == 0 else x, tree, like)
+
+
+def save_state(run_dir: Path, step: int, state: Any) -> None:
+    import orbax.checkpoint as ocp
+    mngr = _manager(run_dir)
+    mngr.save(step, args=ocp.args.StandardSave(_pack(state)), force=True)
+    mngr.wait_until_finished()
+    mngr.close()
+
+
+def latest_step(run_dir: Path) -> int | None:
+    if not (Path(run_dir) / "checkpoints").is_dir():
+        return None
+    mngr = _manager(run_dir)
+    step = mngr.latest_step()
+    mngr.close()
+    return step
+
+
+def restore_state(run_dir: Path, like: Any, step: int | None = None) -> tuple[int, Any]:
+    """Restores the latest (or given) checkpoint into the structure of ``like``."""
+    import orbax.checkpoint as ocp
+    mngr = _manager(run_dir)
+    step = mngr.latest_step() if step is None else step
+    if step is None:
+        raise CheckpointMismatch(f"{run_dir}: no checkpoint to resume from")
+    abstract = jax.tree.map(ocp.utils.to_shape_dtype_struct, _pack(like))
+    try:
+        state = mngr.restore(step, args=ocp.args.StandardRestore(abstract))
+    except Exception as e:
+        raise CheckpointMismatch(f"{run_dir}: checkpoint {step} is corrupt or does not match this "
+                                 f"model ({type(e).__name__}: {str(e)[:300]})") from e
+    finally:
+        mngr.close()
+    return step, _unpack(state, like)
+
+
+def append_metrics(run_dir: Path, rows: list[dict]) -> None:
+    with open(Path(run_dir) / "metrics.jsonl", "a") as f:
+        for r in rows:
+            f.write(json.dumps(r, default=float) + "\n")
+
+
+def read_metrics(run_dir: Path) -> list[dict]:
+    path = Path(run_dir) / "metrics.jsonl"
+    return [json.loads(line) for line in path.read_text().splitlines() if line.strip()] if path.is_file() else []
+
+
+def truncate_metrics(run_dir: Path, last_iteration: int) -> None:
+    """Drops metric lines after the checkpoint a resume restarts from."""
+    rows = [r for r in read_metrics(run_dir) if r["iteration"] <= last_iteration]
+    path = Path(run_dir) / "metrics.jsonl"
+    if path.exists():
+        path.write_text("".join(json.dumps(r, default=float) + "\n" for r in rows))
+
+
+def plot_curves(run_dir: Path, runs: dict[str, list[dict]] | None = None, out: Path | None = None) -> Path | None:
+    """Success rate and return vs iteration; runs: label -> metric rows (default: this run)."""
+    try:
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        return None
+    runs = runs or {Path(run_dir).name: read_metrics(run_dir)}
+    fig, axes = plt.subplots(1, 2, figsize=(10, 3.6))
+    for label, rows in runs.items():
+        if not rows:
+            continue
+        it = [r["iteration"] for r in rows]
+        for ax, key, scale in ((axes[0], "success_rate", 100.0), (axes[1], "episode_return", 1.0)):
+            per = np.array([r.get(f"{key}_per_seed", [r[key]]) for r in rows]) * scale
+            ax.plot(it, per.mean(1), label=label)
+            if per.shape[1] > 1:
+                ax.fill_between(it, per.min(1), per.max(1), alpha=0.2)
+    axes[0].set(xlabel="iteration", ylabel="success rate (%)")
+    axes[1].set(xlabel="iteration", ylabel="episode return")
+    axes[0].legend(fontsize=8)
+    fig.tight_layout()
+    out = Path(out) if out else Path(run_dir) / "curves.png"
+    fig.savefig(out, dpi=120)
+    plt.close(fig)
+    return out

@@ -1,0 +1,226 @@
+"""Train a grasping policy: BC on demos, then DAPG (or PPO), with InterRep or a baseline feature.
+
+  python train.py --hand adroit --num_envs 64                  # embedded objects, CPU is fine
+  python train.py --feature mvp_glo --algo ppo --objects ../shared/objects/grab --iters 900
+  python train.py --out runs/x --resume                        # continue an interrupted run
+
+A run directory holds config.json, orbax checkpoints, metrics.jsonl and curves.png.
+Ctrl-C saves a checkpoint at the end of the current chunk; a killed run resumes from
+its last checkpoint and, with the same seed, repeats exactly the same iterations.
+"""
+
+from __future__ import annotations
+
+import argparse
+import signal
+import time
+from pathlib import Path
+
+import interrep_mjx  # noqa: F401  (pins a CPU-only process to one core before jax starts)
+from interrep_mjx.platform import enable_compilation_cache, gpu_expected
+
+FEATURES = ("interrep", "mvp_glo", "mvp_obj", "mvp_glo_loc", "proprio")
+
+
+def parse_args(argv=None) -> argparse.Namespace:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--task", default="grasp", choices=["grasp", "point_reach"],
+                   help="grasp-and-lift (paper) or the tiny point_reach test task")
+    p.add_argument("--hand", default="adroit", choices=["adroit"])
+    p.add_argument("--algo", default="dapg", choices=["dapg", "ppo"])
+    p.add_argument("--feature", default="interrep", choices=FEATURES)
+    p.add_argument("--objects", default=None, help="folder of OBJ/STL meshes (default: embedded set)")
+    p.add_argument("--demos", default=None, help="demo .npz (default: generated, cached in the run dir)")
+    p.add_argument("--no-demos", action="store_true", help="DAPG from scratch (Eq. 10): no BC, no demo term")
+    p.add_argument("--encoder", default="default",
+                   help="encoder weights: orbax dir, .pth, 'default' (project weights) or 'random'")
+    p.add_argument("--encoder-kind", default="vit_s16", choices=["vit_s16", "resnet50"])
+    p.add_argument("--iters", type=int, default=None, help="RL iterations (default: 900 on GPU, 2 on CPU)")
+    p.add_argument("--num_envs", "--num-envs", type=int, default=64, help="trajectories per iteration")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seeds", default=None, help="comma list: several seeds in one compiled program")
+    p.add_argument("--horizon", type=int, default=None, help="episode length (default: the task's)")
+    p.add_argument("--image_size", "--image-size", type=int, default=224)
+    p.add_argument("--bc_epochs", type=int, default=200)
+    p.add_argument("--bc_lr", type=float, default=1e-5)
+    p.add_argument("--demo_candidates", type=int, default=8, help="scripted candidates per object")
+    p.add_argument("--checkpoint_every", type=int, default=10)
+    p.add_argument("--out", default=None, help="run directory (default: runs/<task>_<feature>_<algo>)")
+    p.add_argument("--resume", action="store_true", help="continue from the run directory's last checkpoint")
+    args = p.parse_args(argv)
+    if args.num_envs < 1:
+        p.error(f"--num_envs must be >= 1, got {args.num_envs}")
+    if args.image_size % 16:
+        p.error(f"--image_size must be a multiple of 16, got {args.image_size}")
+    if args.objects and not Path(args.objects).is_dir():
+        p.error(f"--objects: no such folder: {args.objects}")
+    if args.demos and not Path(args.demos).is_file():
+        p.error(f"--demos: no such file: {args.demos}")
+    if args.encoder not in ("default", "random") and not Path(args.encoder).exists():
+        p.error(f"--encoder: no such checkpoint: {args.encoder}")
+    try:
+        args.seed_list = [int(s) for s in args.seeds.split(",")] if args.seeds else [args.seed]
+    except ValueError:
+        p.error(f"--seeds must be a comma list of integers, got {args.seeds!r}")
+    if args.iters is None:
+        args.iters = 900 if gpu_expected() else 2
+    if args.task == "point_reach":
+        args.feature = "proprio"
+    args.out = Path(args.out or f"runs/{args.task}_{args.feature}_{args.algo}")
+    return args
+
+
+def run_config(args) -> dict:
+    return dict(task=args.task, hand=args.hand, algo=args.algo, feature=args.feature, objects=args.objects,
+                demos=args.demos, no_demos=args.no_demos, encoder=args.encoder, encoder_kind=args.encoder_kind,
+                iters=args.iters, num_envs=args.num_envs, seeds=args.seed_list, horizon=args.horizon,
+                image_size=args.image_size, bc_epochs=args.bc_epochs, bc_lr=args.bc_lr,
+                demo_candidates=args.demo_candidates, checkpoint_every=args.checkpoint_every)
+
+
+def build(config: dict, run_dir: Path, log=print):
+    """Env, observer, train functions, initial runner states (one per seed) from a run config."""
+    import jax
+    import jax.numpy as jnp
+
+    from interrep_mjx.assets import default_objects, load_object_dir
+    from interrep_mjx.demos.dataset import load_demos, remap_objects, save_demos
+    from interrep_mjx.demos.generate import generate_demos
+    from interrep_mjx.envs import make_env
+    from interrep_mjx.pipeline import build_observer, demo_inputs
+    from interrep_mjx.rl import Observer, default_config, make_train
+    from interrep_mjx.vision import make_encoder
+
+    train_cfg = default_config()
+    train_cfg.update(algo=config["algo"], num_envs=config["num_envs"], num_iters=config["iters"],
+                     use_demos=not config["no_demos"])
+    if config["task"] == "point_reach":
+        env = make_env("point_reach", config=({"horizon": config["horizon"]} if config["horizon"] else None))
+        observer = Observer(6, 0)
+        train_cfg.update(hidden=(64, 64), use_demos=False)
+        return env, observer, make_train(train_cfg, env, observer), None, None, None, train_cfg
+    log("objects: " + (config["objects"] or "embedded procedural set"))
+    objects = load_object_dir(config["objects"]) if config["objects"] else default_objects()
+    env_cfg = {"horizon": config["horizon"]} if config["horizon"] else {}
+    env = make_env(f"{config['hand']}_grasp", objects, env_cfg)
+    log(f"env: {env.num_objects} objects, {env.action_size} actions, horizon {env.horizon}")
+    encoder = None
+    if config["feature"] != "proprio":
+        dtype = jnp.bfloat16 if gpu_expected() else jnp.float32
+        weights = None if config["encoder"] == "random" else config["encoder"]
+        encoder = make_encoder(config["encoder_kind"], weights, dtype=dtype,
+                               attention="cudnn" if gpu_expected() and config["encoder_kind"] == "vit_s16" else None,
+                               image_size=config["image_size"])
+        log(f"encoder: {encoder.kind} ({encoder.source}), {jnp.dtype(dtype).name}")
+    observer, _ = build_observer(env, config["feature"], encoder)
+    aux = encoder.variables if encoder is not None else None
+    demos = None
+    use_demos = train_cfg.algo == "dapg" and train_cfg.use_demos
+    if use_demos:
+        path = Path(config["demos"]) if config["demos"] else run_dir / "demos.npz"
+        if path.is_file():
+            demoset = remap_objects(load_demos(path), list(env.bank.names))
+        else:
+            log(f"generating demos by scripted grasp search ({config['demo_candidates']} candidates/object)...")
+            demoset = generate_demos(env, jax.random.PRNGKey(1234), config["demo_candidates"], keep=4)
+            save_demos(path, demoset)
+        if len(demoset) == 0:
+            raise SystemExit("no successful demonstration; use --no-demos or --algo ppo")
+        log(f"demos: {len(demoset)} trajectories from {path}")
+        demos = demo_inputs(env, observer, demoset, aux, jax.random.PRNGKey(7))
+    fns = make_train(train_cfg, env, observer, demos)
+    return env, observer, fns, demos, aux, encoder, train_cfg
+
+
+def init_runners(fns, observer, env, demos, aux, seeds, bc_epochs, bc_lr, log=print):
+    import jax
+    import jax.numpy as jnp
+    from interrep_mjx.demos.bc import behaviour_clone
+    from interrep_mjx.rl import Normalizer
+    from interrep_mjx.rl.networks import init_params
+
+    def one(seed):
+        key = jax.random.PRNGKey(seed)
+        params = init_params(fns.nets, key, observer.pro_dim, observer.vis_dim, env.action_size)
+        norm = Normalizer.identity(observer.pro_dim, observer.vis_dim)
+        bc = jnp.zeros(max(bc_epochs, 1))
+        if demos is not None:
+            norm = Normalizer.fit(demos.pro, demos.vis)
+            params, bc = behaviour_clone(fns.nets, params, norm, demos, jax.random.fold_in(key, 1), bc_epochs,
+                                         64, bc_lr)
+        return fns.init(jax.random.fold_in(key, 2), params, norm, None), bc
+
+    runners, bc = jax.jit(jax.vmap(one))(jnp.asarray(seeds))
+    if demos is not None:
+        log(f"BC: loss {float(bc[:, 0].mean()):.4f} -> {float(bc[:, -1].mean()):.4f} over {bc.shape[1]} epochs")
+    return runners
+
+
+def main(argv=None) -> None:
+    args = parse_args(argv)
+    enable_compilation_cache()
+    import jax
+    import jax.numpy as jnp
+    import numpy as np
+
+    from interrep_mjx.rl import checkpoint as ck
+
+    run_dir = args.out
+    config = run_config(args)
+    if args.resume:
+        ck.check_resume(ck.read_config(run_dir), config)
+    elif (run_dir / "checkpoints").exists():
+        raise SystemExit(f"{run_dir} already holds a run; pass --resume to continue it or another --out")
+    ck.write_config(run_dir, config)
+    log = lambda msg: print(f"[train] {msg}", flush=True)
+    log(f"device: {jax.devices()[0].device_kind}; run dir {run_dir}")
+    env, observer, fns, demos, aux, encoder, train_cfg = build(config, run_dir, log)
+    seeds = args.seed_list
+    runners = init_runners(fns, observer, env, demos, aux, seeds, args.bc_epochs if demos is not None else 0,
+                           args.bc_lr, log)
+    start = 0
+    if args.resume:
+        start, runners = ck.restore_state(run_dir, runners)
+        ck.truncate_metrics(run_dir, start)
+        log(f"resumed from iteration {start}")
+    chunk = max(1, min(args.checkpoint_every, args.iters))
+
+    @jax.jit
+    def run_chunk(runners, aux):
+        def one(r):
+            r = r.replace(aux=aux)
+            r, m = jax.lax.scan(lambda s, _: fns.update(s), r, None, length=chunk)
+            return r.replace(aux=None), m
+        return jax.vmap(one)(runners)
+
+    stop = {"flag": False}
+    signal.signal(signal.SIGINT, lambda *_: stop.update(flag=True) or log("interrupt: saving at end of chunk"))
+    steps_per_iter = args.num_envs * env.horizon * len(seeds)
+    it, t_start = start, time.time()
+    while it < args.iters and not stop["flag"]:
+        t0 = time.time()
+        runners, m = run_chunk(runners, aux)
+        m = jax.tree.map(np.asarray, m)  # (seeds, chunk)
+        dt = time.time() - t0
+        rows = []
+        for j in range(chunk):
+            row = {"iteration": it + j + 1}
+            for k, v in m.items():
+                row[k] = float(v[:, j].mean())
+                row[f"{k}_per_seed"] = v[:, j].tolist()
+            rows.append(row)
+        it += chunk
+        ck.append_metrics(run_dir, rows)
+        ck.save_state(run_dir, it, runners)
+        rate = steps_per_iter * chunk / dt
+        eta = (args.iters - it) * dt / chunk
+        last = rows[-1]
+        log(f"iter {it}/{args.iters}  {rate:,.0f} env-steps/s  return {last['episode_return']:.2f}  "
+            f"success {100 * last['success_rate']:.1f}%  nan {last['nan_resets']:.0f}  "
+            f"ETA {eta / 60:.1f} min")
+    ck.plot_curves(run_dir)
+    log(f"done: {it} iterations in {(time.time() - t_start) / 60:.1f} min; see {run_dir}")
+
+
+if __name__ == "__main__":
+    main()
