@@ -1,0 +1,66 @@
+"""train.py / eval.py: one-line errors, checkpoints, exact resume, corrupt checkpoints."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+import eval as eval_cli
+import train as train_cli
+from interrep_mjx.rl.checkpoint import CheckpointMismatch
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _returns(run: Path):
+    return [json.loads(line)["episode_return_per_seed"] for line in (run / "metrics.jsonl").read_text().splitlines()]
+
+
+@pytest.mark.parametrize("flags,message", [
+    (["--num_envs", "0"], "--num_envs must be >= 1"),
+    (["--objects", "/no/such/dir"], "no such folder"),
+    (["--encoder", "/no/such.pth"], "no such checkpoint"),
+    (["--feature", "clip"], "invalid choice"),
+    (["--seeds", "1,x"], "comma list of integers"),
+])
+def test_bad_flags_give_one_line_errors(flags, message):
+    out = subprocess.run([sys.executable, "train.py", *flags], cwd=ROOT, capture_output=True, text=True,
+                         timeout=120)
+    assert out.returncode == 2
+    assert message in out.stderr.strip().splitlines()[-1]
+
+
+def test_resume_reproduces_the_same_iterations(tmp_path):
+    base = ["--task", "point_reach", "--seeds", "0,1", "--num_envs", "16", "--checkpoint_every", "2"]
+    full, part = tmp_path / "full", tmp_path / "part"
+    train_cli.main(base + ["--iters", "4", "--out", str(full)])
+    train_cli.main(base + ["--iters", "2", "--out", str(part)])  # "killed" after its checkpoint at 2
+    train_cli.main(base + ["--iters", "4", "--out", str(part), "--resume"])
+    assert _returns(full) == _returns(part)
+    assert len(_returns(full)) == 4 and len(_returns(full)[0]) == 2  # 4 iterations x 2 seeds
+    assert (full / "curves.png").is_file() and (full / "config.json").is_file()
+    # a different setting cannot resume this run
+    with pytest.raises(CheckpointMismatch, match="num_envs"):
+        train_cli.main(["--task", "point_reach", "--seeds", "0,1", "--num_envs", "8", "--iters", "6",
+                        "--out", str(full), "--resume"])
+    # and a fresh run refuses to overwrite it
+    with pytest.raises(SystemExit, match="already holds a run"):
+        train_cli.main(base + ["--iters", "4", "--out", str(full)])
+    # evaluation writes the per-object table
+    eval_cli.main([str(full), "--episodes", "3"])
+    table = json.loads((full / "eval_train_objects.json").read_text())
+    assert table["episodes"] == 3 and table["objects"][0]["object"] == "point"
+
+
+def test_corrupt_checkpoint_is_a_clear_error(tmp_path):
+    run = tmp_path / "run"
+    train_cli.main(["--task", "point_reach", "--num_envs", "8", "--iters", "2", "--checkpoint_every", "2",
+                    "--out", str(run)])
+    for f in (run / "checkpoints").rglob("*"):
+        if f.is_file() and f.stat().st_size > 0 and "metadata" not in f.name:
+            f.write_bytes(b"\0garbage" * 8)
+    with pytest.raises(CheckpointMismatch, match="corrupt or does not match"):
+        train_cli.main(["--task", "point_reach", "--num_envs", "8", "--iters", "4", "--checkpoint_every", "2",
+                        "--out", str(run), "--resume"])
