@@ -53,17 +53,12 @@ def main(argv=None):
     import jax.numpy as jnp
     import numpy as np
 
-    import train as train_cli
-    from interrep_mjx.rl import checkpoint as ck
+    from interrep_mjx.runs import load_run
 
     run = Path(args.run)
-    config = ck.read_config(run)
-    config = {**config, "no_demos": True}  # evaluation needs no demonstrations
-    if args.objects:
-        config["objects"] = args.objects
-    env, observer, fns, _, aux, _, _ = train_cli.build(config, run, log=lambda m: print(f"[eval] {m}"))
-    like = train_cli.init_runners(fns, observer, env, None, aux, config["seeds"], 0, 0.0, log=lambda m: None)
-    step, runners = ck.restore_state(run, like)
+    loaded = load_run(run, {"objects": args.objects} if args.objects else None, log=lambda m: print(f"[eval] {m}"))
+    config, env, observer, fns = loaded["config"], loaded["env"], loaded["observer"], loaded["fns"]
+    runners, aux, step = loaded["runners"], loaded["aux"], loaded["iteration"]
     names = list(env.bank.names) if hasattr(env, "bank") else ["point"]
     ids = jnp.repeat(jnp.arange(len(names)), args.episodes)
     evaluate = jax.jit(jax.vmap(lambda r, k: fns.evaluate(r.params, r.norm, k, ids, aux)))

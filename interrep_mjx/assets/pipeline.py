@@ -39,8 +39,8 @@ def default_config() -> ml_collections.ConfigDict:
     return ml_collections.ConfigDict(dict(
         decompose=True,          # CoACD; False: one convex hull per connected component
         coacd_threshold=0.08,    # CoACD concavity threshold
-        max_hulls=8,             # pieces per object (the env's fixed slot count)
-        max_hull_vertices=32,    # vertices per piece
+        max_hulls=4,             # pieces per object (the env's fixed slot count)
+        max_hull_vertices=16,    # vertices per piece (SAT cost grows with faces x edges)
         extent_range=(0.04, 0.16),  # longest bounding-box side after scaling, metres
         mass=0.5,                # kg (paper)
         cache_dir="",            # "" -> $INTERREP_MJX_CACHE or ~/.cache/interrep_mjx

@@ -60,7 +60,7 @@ def default_config() -> ml_collections.ConfigDict:
     """Every knob of the grasp env (paper protocol by default)."""
     return ml_collections.ConfigDict(dict(
         hand="adroit",
-        num_slots=8,              # convex pieces per object (object pipeline's max_hulls)
+        num_slots=4,              # convex pieces per object (object pipeline's max_hulls)
         friction=1.0,
         timestep=0.002,
         frame_skip=5,
@@ -69,7 +69,7 @@ def default_config() -> ml_collections.ConfigDict:
         iterations=4,             # see benchmarks/results/physics_*.json and the held-grasp test
         ls_iterations=8,
         max_contact_points=-1,    # MJX numeric; -1 keeps every candidate contact
-        max_geom_pairs=-1,        # MJX numeric: per collision group, test only the k closest pairs
+        max_geom_pairs=4,         # MJX numeric: per collision group, test only the k closest pairs
         init_x=(-0.05, 0.05),
         init_y=(-0.05, 0.0),
         init_yaw=(-np.pi, np.pi),

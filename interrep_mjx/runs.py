@@ -1,0 +1,100 @@
+"""Building a training run from its JSON config: objects, env, encoder, observer, demos, BC.
+
+Shared by train.py, eval.py and the research API (``load_run``).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from interrep_mjx.platform import gpu_expected
+
+
+def build(config: dict, run_dir: Path, log=print):
+    """Env, observer, train functions, initial runner states (one per seed) from a run config."""
+    import jax
+    import jax.numpy as jnp
+
+    from interrep_mjx.assets import default_objects, load_object_dir
+    from interrep_mjx.demos.dataset import load_demos, remap_objects, save_demos
+    from interrep_mjx.demos.generate import generate_demos
+    from interrep_mjx.envs import make_env
+    from interrep_mjx.pipeline import build_observer, demo_inputs
+    from interrep_mjx.rl import Observer, default_config, make_train
+    from interrep_mjx.vision import make_encoder
+
+    train_cfg = default_config()
+    train_cfg.update(algo=config["algo"], num_envs=config["num_envs"], num_iters=config["iters"],
+                     use_demos=not config["no_demos"])
+    if config["task"] == "point_reach":
+        env = make_env("point_reach", config=({"horizon": config["horizon"]} if config["horizon"] else None))
+        observer = Observer(6, 0)
+        train_cfg.update(hidden=(64, 64), use_demos=False)
+        return env, observer, make_train(train_cfg, env, observer), None, None, None, train_cfg
+    log("objects: " + (config["objects"] or "embedded procedural set"))
+    objects = load_object_dir(config["objects"]) if config["objects"] else default_objects()
+    env_cfg = {"horizon": config["horizon"]} if config["horizon"] else {}
+    env = make_env(f"{config['hand']}_grasp", objects, env_cfg)
+    log(f"env: {env.num_objects} objects, {env.action_size} actions, horizon {env.horizon}")
+    encoder = None
+    if config["feature"] != "proprio":
+        dtype = jnp.bfloat16 if gpu_expected() else jnp.float32
+        weights = None if config["encoder"] == "random" else config["encoder"]
+        encoder = make_encoder(config["encoder_kind"], weights, dtype=dtype,
+                               attention="cudnn" if gpu_expected() and config["encoder_kind"] == "vit_s16" else None,
+                               image_size=config["image_size"])
+        log(f"encoder: {encoder.kind} ({encoder.source}), {jnp.dtype(dtype).name}")
+    observer, _ = build_observer(env, config["feature"], encoder)
+    aux = encoder.variables if encoder is not None else None
+    demos = None
+    use_demos = train_cfg.algo == "dapg" and train_cfg.use_demos
+    if use_demos:
+        path = Path(config["demos"]) if config["demos"] else run_dir / "demos.npz"
+        if path.is_file():
+            demoset = remap_objects(load_demos(path), list(env.bank.names))
+        else:
+            log(f"generating demos by scripted grasp search ({config['demo_candidates']} candidates/object)...")
+            demoset = generate_demos(env, jax.random.PRNGKey(1234), config["demo_candidates"], keep=4)
+            save_demos(path, demoset)
+        if len(demoset) == 0:
+            raise SystemExit("no successful demonstration; use --no-demos or --algo ppo")
+        log(f"demos: {len(demoset)} trajectories from {path}")
+        demos = demo_inputs(env, observer, demoset, aux, jax.random.PRNGKey(7))
+    fns = make_train(train_cfg, env, observer, demos)
+    return env, observer, fns, demos, aux, encoder, train_cfg
+
+
+def init_runners(fns, observer, env, demos, aux, seeds, bc_epochs, bc_lr, log=print):
+    import jax
+    import jax.numpy as jnp
+    from interrep_mjx.demos.bc import behaviour_clone
+    from interrep_mjx.rl import Normalizer
+    from interrep_mjx.rl.networks import init_params
+
+    def one(seed):
+        key = jax.random.PRNGKey(seed)
+        params = init_params(fns.nets, key, observer.pro_dim, observer.vis_dim, env.action_size)
+        norm = Normalizer.identity(observer.pro_dim, observer.vis_dim)
+        bc = jnp.zeros(max(bc_epochs, 1))
+        if demos is not None:
+            norm = Normalizer.fit(demos.pro, demos.vis)
+            params, bc = behaviour_clone(fns.nets, params, norm, demos, jax.random.fold_in(key, 1), bc_epochs,
+                                         64, bc_lr)
+        return fns.init(jax.random.fold_in(key, 2), params, norm, None), bc
+
+    runners, bc = jax.jit(jax.vmap(one))(jnp.asarray(seeds))
+    if demos is not None:
+        log(f"BC: loss {float(bc[:, 0].mean()):.4f} -> {float(bc[:, -1].mean()):.4f} over {bc.shape[1]} epochs")
+    return runners
+
+
+def load_run(run_dir: str | Path, overrides: dict | None = None, log=lambda m: None) -> dict:
+    """A trained run, rebuilt and restored: dict(config, env, observer, fns, runners (seeds, ...),
+    aux (encoder variables), iteration). overrides: config entries to change (e.g. objects)."""
+    from interrep_mjx.rl import checkpoint as ck
+    run_dir = Path(run_dir)
+    config = {**ck.read_config(run_dir), **(overrides or {}), "no_demos": True}  # no demos needed
+    env, observer, fns, _, aux, _, _ = build(config, run_dir, log)
+    like = init_runners(fns, observer, env, None, aux, config["seeds"], 0, 0.0, log)
+    step, runners = ck.restore_state(run_dir, like)
+    return dict(config=config, env=env, observer=observer, fns=fns, runners=runners, aux=aux, iteration=step)
