@@ -46,6 +46,8 @@ def parse_args(argv=None) -> argparse.Namespace:
     p.add_argument("--bc_lr", type=float, default=1e-5)
     p.add_argument("--demo_candidates", type=int, default=8, help="scripted candidates per object")
     p.add_argument("--checkpoint_every", type=int, default=10)
+    p.add_argument("--devices", type=int, default=None,
+                   help="devices to split the worlds over (default: all visible)")
     p.add_argument("--out", default=None, help="run directory (default: runs/<task>_<feature>_<algo>)")
     p.add_argument("--resume", action="store_true", help="continue from the run directory's last checkpoint")
     args = p.parse_args(argv)
@@ -97,7 +99,15 @@ def main(argv=None) -> None:
     ck.write_config(run_dir, config)
     log = lambda msg: print(f"[train] {msg}", flush=True)
     log(f"device: {jax.devices()[0].device_kind}; run dir {run_dir}")
-    env, observer, fns, demos, aux, encoder, train_cfg = build(config, run_dir, log)
+    n_dev = args.devices or jax.device_count()
+    if not 1 <= n_dev <= jax.device_count():
+        raise SystemExit(f"--devices {n_dev}: only {jax.device_count()} visible")
+    mesh = None
+    if n_dev > 1:
+        from jax.sharding import Mesh
+        mesh = Mesh(np.array(jax.devices()[:n_dev]), ("worlds",))
+        log(f"data parallel over {n_dev} devices ({args.num_envs // n_dev} worlds each)")
+    env, observer, fns, demos, aux, encoder, train_cfg = build(config, run_dir, log, mesh)
     seeds = args.seed_list
     runners = init_runners(fns, observer, env, demos, aux, seeds, args.bc_epochs if demos is not None else 0,
                            args.bc_lr, log)

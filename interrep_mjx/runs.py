@@ -10,8 +10,9 @@ from pathlib import Path
 from interrep_mjx.platform import gpu_expected
 
 
-def build(config: dict, run_dir: Path, log=print):
-    """Env, observer, train functions, initial runner states (one per seed) from a run config."""
+def build(config: dict, run_dir: Path, log=print, mesh=None):
+    """Env, observer, train functions, demos, encoder from a run config (mesh: device mesh for
+    data parallelism over worlds, or None)."""
     import jax
     import jax.numpy as jnp
 
@@ -30,7 +31,7 @@ def build(config: dict, run_dir: Path, log=print):
         env = make_env("point_reach", config=({"horizon": config["horizon"]} if config["horizon"] else None))
         observer = Observer(6, 0)
         train_cfg.update(hidden=(64, 64), use_demos=False)
-        return env, observer, make_train(train_cfg, env, observer), None, None, None, train_cfg
+        return env, observer, make_train(train_cfg, env, observer, mesh=mesh), None, None, None, train_cfg
     log("objects: " + (config["objects"] or "embedded procedural set"))
     objects = load_object_dir(config["objects"]) if config["objects"] else default_objects()
     env_cfg = {"horizon": config["horizon"]} if config["horizon"] else {}
@@ -60,7 +61,7 @@ def build(config: dict, run_dir: Path, log=print):
             raise SystemExit("no successful demonstration; use --no-demos or --algo ppo")
         log(f"demos: {len(demoset)} trajectories from {path}")
         demos = demo_inputs(env, observer, demoset, aux, jax.random.PRNGKey(7))
-    fns = make_train(train_cfg, env, observer, demos)
+    fns = make_train(train_cfg, env, observer, demos, mesh=mesh)
     return env, observer, fns, demos, aux, encoder, train_cfg
 
 

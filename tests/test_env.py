@@ -101,8 +101,9 @@ def scripted(env):
     script = ScriptedGrasp(env)
     n = 6
     params = batch(default_params(), n)
-    run = jax.jit(lambda r: rollout(env, script, r, jnp.zeros(n, jnp.int32), params, steps=320))
-    return run(jax.random.PRNGKey(0))
+    # same program as demos.generate_demos(steps=320) on 6 worlds: compiled once per test run
+    run = jax.jit(lambda r, i, p: rollout(env, script, r, i, p, steps=320))
+    return run(jax.random.PRNGKey(0), jnp.zeros(n, jnp.int32), params)
 
 
 def test_closed_grasp_holds_object_200_steps(scripted):

@@ -47,16 +47,28 @@ class Transition(NamedTuple):
     nan_reset: jax.Array  # (T, B)
 
 
+def shard_worlds(tree, mesh):
+    """Constrains the leading (world) axis of every leaf to be split over the mesh's devices."""
+    if mesh is None:
+        return tree
+    from jax.sharding import NamedSharding, PartitionSpec
+    spec = NamedSharding(mesh, PartitionSpec(mesh.axis_names[0]))
+    return jax.tree.map(lambda x: jax.lax.with_sharding_constraint(x, spec) if jnp.ndim(x) else x, tree)
+
+
 def collect(env, observer: Observer, nets: Networks, params: dict, norm: Normalizer, key: jax.Array,
-            num_envs: int, object_ids: jax.Array | None = None, deterministic: bool = False, aux=None):
-    """One episode in each of num_envs worlds. Returns (Transition of (T, B, ...), final state)."""
+            num_envs: int, object_ids: jax.Array | None = None, deterministic: bool = False, aux=None,
+            mesh=None):
+    """One episode in each of num_envs worlds. Returns (Transition of (T, B, ...), final state).
+    mesh: optional 1-D device mesh; the worlds are split over its devices (data parallel),
+    and XLA inserts the cross-device reductions the update needs."""
     horizon, every = env.horizon, observer.render_every
     if horizon % every:
         raise ValueError(f"horizon {horizon} must be a multiple of render_every {every}")
     k_reset, k_vis, k_roll = jax.random.split(key, 3)
     reset = jax.vmap(env.reset)
     keys = jax.random.split(k_reset, num_envs)
-    state = reset(keys) if object_ids is None else reset(keys, object_ids)
+    state = shard_worlds(reset(keys) if object_ids is None else reset(keys, object_ids), mesh)
     vis = observer.vis(state, k_vis, aux)
 
     def env_step(carry, k):

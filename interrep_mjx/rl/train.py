@@ -106,9 +106,13 @@ def _finite(tree) -> jax.Array:
     return jnp.all(jnp.stack([jnp.isfinite(x).all() for x in jax.tree.leaves(tree)]))
 
 
-def make_train(config: ml_collections.ConfigDict, env, observer: Observer, demos: Demos | None = None
-               ) -> TrainFns:
+def make_train(config: ml_collections.ConfigDict, env, observer: Observer, demos: Demos | None = None,
+               mesh=None) -> TrainFns:
+    """mesh: optional 1-D jax.sharding.Mesh; worlds are split over its devices (num_envs must
+    be a multiple of its size) and gradients / NPG statistics reduce across devices."""
     cfg = config
+    if mesh is not None and cfg.num_envs % mesh.size:
+        raise ValueError(f"num_envs {cfg.num_envs} must be a multiple of the {mesh.size} devices")
     if cfg.algo not in ("dapg", "ppo"):
         raise ValueError(f"algo must be 'dapg' or 'ppo', got {cfg.algo!r}")
     use_demos = cfg.algo == "dapg" and cfg.use_demos
@@ -239,7 +243,7 @@ def make_train(config: ml_collections.ConfigDict, env, observer: Observer, demos
 
     def update(runner: RunnerState):
         key, k_roll, k_upd = jax.random.split(runner.key, 3)
-        trs, _ = collect(env, observer, nets, runner.params, runner.norm, k_roll, n, aux=runner.aux)
+        trs, _ = collect(env, observer, nets, runner.params, runner.norm, k_roll, n, aux=runner.aux, mesh=mesh)
         step = _dapg if cfg.algo == "dapg" else _ppo
         params, opt_state, norm, m = step(runner, trs, k_upd)
         metrics = {**episode_metrics(trs), **m}

@@ -1,0 +1,53 @@
+"""Every example runs (tiny sizes, the test objects: compiled programs are shared with the other tests)."""
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import trimesh
+
+from conftest import TEST_OBJECTS
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+sys.path.insert(0, str(EXAMPLES))
+SMALL = ["--objects", ",".join(TEST_OBJECTS), "--num-slots", "2"]
+
+
+def test_random_rollout_video(tmp_path):
+    import random_rollout_video
+    out = tmp_path / "r.gif"
+    state = random_rollout_video.main(SMALL + ["--worlds", "2", "--steps", "4", "--size", "32", "--out", str(out)])
+    assert out.stat().st_size > 0 and np.isfinite(np.asarray(state.reward)).all()
+
+
+def test_render_batch_grid(tmp_path):
+    import render_batch_grid
+    out = tmp_path / "g.png"
+    label = render_batch_grid.main(SMALL + ["--worlds", "2", "--size", "48", "--out", str(out)])
+    assert out.is_file() and (np.asarray(label) == 1).any()
+
+
+def test_features_example():
+    import features_interrep_vs_mvpglo
+    feats, visible = features_interrep_vs_mvpglo.main(SMALL + ["--worlds", "2", "--size", "48", "--encoder", "random"])
+    assert feats["interrep"].shape == feats["mvp_glo"].shape == (2, 384)
+    # where hand and object are both visible InterRep pools local patches, not the global token
+    for i in np.flatnonzero(visible):
+        assert not np.allclose(feats["interrep"][i], feats["mvp_glo"][i])
+
+
+def test_custom_encoder_train():
+    import custom_encoder_train
+    m = custom_encoder_train.main(SMALL + ["--worlds", "2", "--iters", "2", "--size", "32", "--horizon", "10"])
+    assert np.isfinite(np.asarray(m["episode_return"])).all()
+
+
+def test_new_object_folder(tmp_path):
+    import new_object_folder
+    from interrep_mjx.assets.procedural import default_object_meshes
+    meshes = default_object_meshes()
+    for name in TEST_OBJECTS:  # the test objects, as files: same hulls, same compiled program
+        meshes[name].export(tmp_path / f"{name}.obj")
+    objects, state = new_object_folder.main(["--folder", str(tmp_path), "--num-slots", "2"])
+    assert [o.name for o in objects] == sorted(TEST_OBJECTS)
+    assert np.isfinite(np.asarray(state.data.qpos)).all()
