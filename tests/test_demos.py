@@ -15,23 +15,23 @@ from interrep_mjx.rl.networks import init_params
 
 
 def test_retargeting_recovers_known_poses(env):
-    cfg = RetargetConfig(steps=200, lr=0.02)
+    cfg = RetargetConfig()
     rt = Retargeter(env, cfg)
     t = 3
     q_true = jnp.asarray(np.array([[0.02 * i, 0.05, 0.12, 0.2, 0.05 * i, 0.0] + [0.0, 0.0]
                                    + [0.0, 0.4 + 0.1 * i, 0.5, 0.3] * 3 + [0.1, 0.0, 0.5, 0.6, 0.3]
                                    + [0.4, 0.6, 0.1, 0.2, -0.3] for i in range(t)], np.float32))
     palm, tips, mid = jax.vmap(rt.keypoints)(q_true)
-    obj = palm + jnp.array([0.0, 0.05, -0.06])
-    # "human" keypoints: robot keypoints shrunk by 1/k about the palm (so k * v_H = v_R)
+    obj = palm + jnp.array([0.0, 0.05, -0.06])            # the object, in the shared world frame
+    # a "human" hand 1/k the robot's size holding the same object: k * v_H = v_R for every vector
+    palm_h = obj - (obj - palm) / cfg.scale
     kp = jnp.zeros((t, 21, 3))
-    kp = kp.at[:, jnp.array(MANO_PALM)].set(palm[:, None])
-    kp = kp.at[:, jnp.array(MANO_TIPS)].set(palm[:, None] + (tips - palm[:, None]) / cfg.scale)
-    kp = kp.at[:, jnp.array(MANO_MIDDLE)].set(palm[:, None] + (mid - palm[:, None]) / cfg.scale)
+    kp = kp.at[:, jnp.array(MANO_PALM)].set(palm_h[:, None])
+    kp = kp.at[:, jnp.array(MANO_TIPS)].set(palm_h[:, None] + (tips - palm[:, None]) / cfg.scale)
+    kp = kp.at[:, jnp.array(MANO_MIDDLE)].set(palm_h[:, None] + (mid - palm[:, None]) / cfg.scale)
     kp = kp.at[:, jnp.array([3, 7, 11, 15, 19])].set(kp[:, jnp.array(MANO_TIPS)])  # DIPs: unused
-    obj_h = palm + (obj - palm) / cfg.scale
     q0 = q_true[0].at[6:].set(0.2).at[:6].add(jnp.array([0.02, 0.02, -0.02, 0.05, 0.0, 0.0]))
-    qs = jax.jit(rt.solve_sequence)(kp, obj_h, q0)
+    qs = jax.jit(rt.solve_sequence)(kp, obj, q0)
     palm_s, tips_s, mid_s = jax.vmap(rt.keypoints)(qs)
     err_tips = np.linalg.norm(np.asarray((tips_s - palm_s[:, None]) - (tips - palm[:, None])), axis=-1)
     err_obj = np.linalg.norm(np.asarray((obj - palm_s) - (obj - palm)), axis=-1)

@@ -47,8 +47,8 @@ class RetargetConfig:
     scale: float = 1.2          # k: human vectors are scaled by this before matching
     huber_delta: float = 0.02   # metres
     smooth: float = 4e-3
-    steps: int = 150            # Adam steps per frame
-    lr: float = 0.03
+    steps: int = 300            # Adam steps per frame
+    lr: float = 0.01
     object_weight: float = 1.0
 
 
@@ -88,32 +88,37 @@ class Retargeter:
         palm, tips, mid = self.keypoints(q)
         return jnp.concatenate([tips - palm, mid - palm, (object_pos - palm)[None]])
 
-    def frame_loss(self, q, q_prev, target_vectors, object_pos):
+    def frame_loss(self, q, q_prev, target_vectors, object_pos, smooth):
         cfg = self.config
         r = self.robot_vectors(q, object_pos) - cfg.scale * target_vectors
         w = jnp.ones(r.shape[0]).at[-1].set(cfg.object_weight)
         huber = optax.losses.huber_loss(jnp.linalg.norm(r, axis=-1), delta=cfg.huber_delta)
-        return jnp.sum(w * huber) + cfg.smooth * jnp.sum((q - q_prev) ** 2)
+        return jnp.sum(w * huber) + smooth * jnp.sum((q - q_prev) ** 2)
 
     def solve_sequence(self, keypoints: jax.Array, object_pos: jax.Array, q_init: jax.Array) -> jax.Array:
-        """(T, nq_robot) joint angles for keypoints (T, 21, 3), object_pos (T, 3); warm-started."""
+        """(T, nq_robot) joint angles for keypoints (T, 21, 3) and object_pos (T, 3), warm-started.
+
+        Human and robot share the world frame and the object: the robot's palm -> object vector
+        must equal k times the human's, so a larger robot hand stands further from the object."""
         cfg = self.config
-        opt = optax.adam(cfg.lr)
+        opt = optax.adam(optax.cosine_decay_schedule(cfg.lr, cfg.steps, alpha=0.01))  # settles, no ringing
         targets = jax.vmap(human_vectors)(keypoints, object_pos)
 
         def frame(q_prev, x):
-            tv, op = x
+            tv, op, smooth = x
 
             def step(carry, _):
                 q, st = carry
-                g = jax.grad(self.frame_loss)(q, q_prev, tv, op)
+                g = jax.grad(self.frame_loss)(q, q_prev, tv, op, smooth)
                 upd, st = opt.update(g, st, q)
                 return (jnp.clip(optax.apply_updates(q, upd), self.lo, self.hi), st), None
 
             (q, _), _ = jax.lax.scan(step, (q_prev, opt.init(q_prev)), None, length=cfg.steps)
             return q, q
 
-        _, qs = jax.lax.scan(frame, q_init, (targets, object_pos))
+        # frame 0 has no previous frame: no smoothness term, q_init is only its starting point
+        smooth = jnp.full(targets.shape[0], cfg.smooth).at[0].set(0.0)
+        _, qs = jax.lax.scan(frame, q_init, (targets, object_pos, smooth))
         return qs
 
 
