@@ -14,7 +14,6 @@ import argparse
 
 import _common
 import jax
-import jax.numpy as jnp
 
 from interrep_mjx.assets import default_objects
 from interrep_mjx.envs import make_env

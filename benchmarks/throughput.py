@@ -5,8 +5,13 @@ original one-world-at-a-time way and MuJoCo's multi-threaded CPU rollout, in one
 env-steps/s (physics + render every 5 steps + encoder + InterRep + policy + NPG update),
 each with compile time apart from steady state. Baselines: (1) CPU MuJoCo mj_step one world
 at a time + mujoco.Renderer every 5 steps + the ViT at batch 1 (the original pipeline);
-(2) mujoco.rollout on all CPU cores (physics only). From (d), the paper protocol
-(900 iterations x 80 trajectories x 200 steps = 14.4 M env steps) is timed.
+(2) mujoco.rollout on all CPU cores (physics only); (3) MJX with the stock Adroit solver
+settings (Newton, 20 iterations, 50 line-search steps); (4) MuJoCo Playground's LEAP env is
+not run: Playground fetches MuJoCo Menagerie at run time and the GPU machine is offline.
+Stages: the pipeline's seconds per iteration are split into physics, rendering and encoder
+(each timed alone at the pipeline's batch and scaled to one iteration's calls) and the rest
+(features, policy, GAE, NPG update). From (d), the paper protocol (900 iterations x 80
+trajectories x 200 steps = 14.4 M env steps) is timed.
 
   python benchmarks/throughput.py                                      # GPU
   python benchmarks/throughput.py --batches 2 --pipeline-envs 2 --image 64 --horizon 10   # CPU smoke
@@ -31,7 +36,7 @@ from interrep_mjx.render import Renderer
 from interrep_mjx.rl import Normalizer, default_config, make_train
 from interrep_mjx.rl.networks import init_params
 from interrep_mjx.vision import make_encoder
-from physics import env_rate
+from physics import SETTINGS, env_rate
 from render import posed_states
 
 PROTOCOL_ENV_STEPS = 900 * 80 * 200
@@ -50,6 +55,20 @@ def pipeline_rate(env, encoder, num_envs: int, feature: str = "interrep") -> dic
     steps = num_envs * env.horizon
     return dict(feature=feature, num_envs=num_envs, horizon=env.horizon, compile_s=first - best,
                 seconds_per_iteration=best, env_steps_per_s=steps / best, renders_per_s=steps / 5 / best)
+
+
+def stage_split(res: dict, pipe: dict) -> dict:
+    """Seconds per pipeline iteration by stage, from the stage benchmarks at the same batch."""
+    n, steps = pipe["num_envs"], pipe["num_envs"] * pipe["horizon"]
+    phys = [r for r in res["physics"] if r["batch"] == n]
+    if not phys or res["render"]["batch"] != n or res["encoder"]["batch"] != n:
+        return dict(note=f"no stage benchmark at batch {n}")
+    s = dict(physics=steps / phys[0]["env_steps_per_s"], render=steps / 5 / res["render"]["images_per_s"],
+             encoder=steps / 5 / res["encoder"]["images_per_s"])
+    s["features_policy_update"] = max(pipe["seconds_per_iteration"] - sum(s.values()), 0.0)
+    total = pipe["seconds_per_iteration"]
+    return dict(num_envs=n, seconds=s, fraction={k: v / total for k, v in s.items()},
+                dominant=max(s, key=s.get))
 
 
 def original_pipeline_rate(env, encoder_b1, steps: int = 50) -> dict:
@@ -120,34 +139,45 @@ def main():
     print(res["physics"])
     save()
     ren = Renderer.for_env(env, args.image, args.image)
-    b = int(args.batches.split(",")[-1])
-    states = posed_states(env, min(b, 1024))
+    pipe_envs = [int(v) for v in args.pipeline_envs.split(",")]
+    b = max(pipe_envs)  # render / encoder at the pipeline's batch, so that stages add up
+    states = posed_states(env, b)
     first, best = _common.time_fn(jax.jit(jax.vmap(ren.render_data)), states.data, states.info["object_id"])
-    res["render"] = dict(batch=min(b, 1024), size=args.image, window=ren.window, compile_s=first - best,
-                         images_per_s=min(b, 1024) / best)
+    res["render"] = dict(batch=b, size=args.image, window=ren.window, compile_s=first - best,
+                         images_per_s=b / best)
     print(res["render"])
     enc_kw = dict(dtype=jnp.bfloat16, attention="cudnn") if gpu else {}
     encoder = make_encoder("vit_s16", None, image_size=args.image, **enc_kw)
-    x = jax.random.uniform(jax.random.PRNGKey(0), (min(b, 1024), args.image, args.image, 3))
+    x = jax.random.uniform(jax.random.PRNGKey(0), (b, args.image, args.image, 3))
     first, best = _common.time_fn(jax.jit(encoder.module.apply), encoder.variables, x)
     res["encoder"] = dict(batch=x.shape[0], dtype="bf16" if gpu else "fp32", compile_s=first - best,
                           images_per_s=x.shape[0] / best)
     print(res["encoder"])
     save()
     res["pipeline"] = []
-    for n in [int(v) for v in args.pipeline_envs.split(",")]:
+    for n in pipe_envs:
         res["pipeline"].append(pipeline_rate(env, encoder, n))
         print(res["pipeline"][-1])
         save()
+    res["stages"] = [stage_split(res, r) for r in res["pipeline"]]
+    print(res["stages"])
     best_rate = max(r["env_steps_per_s"] for r in res["pipeline"])
     res["protocol_minutes_estimate"] = PROTOCOL_ENV_STEPS / best_rate / 60
     res["baseline_original"] = original_pipeline_rate(env, make_encoder("vit_s16", None, image_size=args.image))
     res["baseline_cpu_rollout"] = cpu_rollout_rate(env)
+    save()
+    stock = make_env("adroit_grasp", default_objects(), dict(horizon=args.horizon, **SETTINGS["stock_newton20_ls50"]))
+    res["baseline_mjx_stock_solver"] = env_rate(stock, res["physics"][-1]["batch"], 20)
+    res["baseline_playground_leap"] = dict(error="not run: Playground downloads MuJoCo Menagerie at run time; "
+                                                 "the benchmark machine has no network")
     orig = res["baseline_original"].get("env_steps_per_s")
     res["ratios"] = dict(
         pipeline_vs_original=best_rate / orig if orig else None,
-        physics_vs_cpu_rollout=res["physics"][-1]["env_steps_per_s"] / res["baseline_cpu_rollout"]["env_steps_per_s"])
-    print({k: res[k] for k in ("protocol_minutes_estimate", "baseline_original", "baseline_cpu_rollout", "ratios")})
+        physics_vs_cpu_rollout=res["physics"][-1]["env_steps_per_s"] / res["baseline_cpu_rollout"]["env_steps_per_s"],
+        physics_vs_mjx_stock_solver=res["physics"][-1]["env_steps_per_s"]
+        / res["baseline_mjx_stock_solver"]["env_steps_per_s"])
+    print({k: res[k] for k in ("protocol_minutes_estimate", "baseline_original", "baseline_cpu_rollout",
+                               "baseline_mjx_stock_solver", "ratios")})
     save()
 
 

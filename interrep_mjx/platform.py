@@ -62,3 +62,17 @@ def enable_compilation_cache(path: str | None = None) -> str:
     jax.config.update("jax_compilation_cache_dir", path)
     jax.config.update("jax_persistent_cache_min_compile_time_secs", 1.0)
     return path
+
+
+def init_distributed(coordinator: str, num_processes: int, process_id: int) -> None:
+    """Joins a multi-process jax run (one process per host, or several on one host): afterwards
+    ``jax.devices()`` lists every process's devices and one global mesh spans them all.
+
+    coordinator: "host:port" of process 0. Must run before jax's first computation. On CPU the
+    cross-process collectives go through gloo.
+    """
+    import jax
+
+    if not gpu_expected():
+        jax.config.update("jax_cpu_collectives_implementation", "gloo")
+    jax.distributed.initialize(coordinator, num_processes=num_processes, process_id=process_id)

@@ -16,7 +16,7 @@ def build(config: dict, run_dir: Path, log=print, mesh=None):
     import jax
     import jax.numpy as jnp
 
-    from interrep_mjx.assets import default_objects, load_object_dir
+    from interrep_mjx.assets import load_objects
     from interrep_mjx.demos.dataset import load_demos, remap_objects, save_demos
     from interrep_mjx.demos.generate import generate_demos
     from interrep_mjx.envs import make_env
@@ -32,8 +32,9 @@ def build(config: dict, run_dir: Path, log=print, mesh=None):
         observer = Observer(6, 0)
         train_cfg.update(hidden=(64, 64), use_demos=False)
         return env, observer, make_train(train_cfg, env, observer, mesh=mesh), None, None, None, train_cfg
-    log("objects: " + (config["objects"] or "embedded procedural set"))
-    objects = load_object_dir(config["objects"]) if config["objects"] else default_objects()
+    names = config.get("object_names")
+    log("objects: " + (config["objects"] or "embedded procedural set") + (f" ({len(names)} named)" if names else ""))
+    objects = load_objects(config["objects"], names)
     env_cfg = {"horizon": config["horizon"]} if config["horizon"] else {}
     env = make_env(f"{config['hand']}_grasp", objects, env_cfg)
     log(f"env: {env.num_objects} objects, {env.action_size} actions, horizon {env.horizon}")
@@ -56,7 +57,8 @@ def build(config: dict, run_dir: Path, log=print, mesh=None):
         else:
             log(f"generating demos by scripted grasp search ({config['demo_candidates']} candidates/object)...")
             demoset = generate_demos(env, jax.random.PRNGKey(1234), config["demo_candidates"], keep=4)
-            save_demos(path, demoset)
+            if jax.process_index() == 0:  # every process generates the same demos; one writes them
+                save_demos(path, demoset)
         if len(demoset) == 0:
             raise SystemExit("no successful demonstration; use --no-demos or --algo ppo")
         log(f"demos: {len(demoset)} trajectories from {path}")

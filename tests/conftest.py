@@ -4,6 +4,9 @@
 import os
 
 os.environ.setdefault("JAX_DEFAULT_MATMUL_PRECISION", "highest")
+# CPU compile time dominates the suite (MJX programs): LLVM opt level 0 compiles ~1/3 faster,
+# and the tests' short rollouts do not mind slower code
+os.environ.setdefault("XLA_FLAGS", "--xla_backend_optimization_level=0")
 os.environ.setdefault("MUJOCO_GL", "osmesa")
 
 import interrep_mjx  # noqa: E402,F401  (the pin happens here)
@@ -16,6 +19,7 @@ import jax.numpy as jnp  # noqa: E402
 import pytest  # noqa: E402
 
 from interrep_mjx.assets import default_objects  # noqa: E402
+from interrep_mjx.demos.generate import generate_demos  # noqa: E402
 from interrep_mjx.envs import make_env  # noqa: E402
 
 TEST_OBJECTS = ("sphere_medium", "box_small")
@@ -44,3 +48,9 @@ def vreset(env):
 
 def batch(tree, n):
     return jax.tree.map(lambda x: jnp.broadcast_to(x, (n,) + jnp.shape(x)), tree)
+
+
+@pytest.fixture(scope="session")
+def demos(env):
+    # 3 candidates x 2 objects = 6 worlds of 320 steps: the program test_env compiled
+    return generate_demos(env, jax.random.PRNGKey(0), candidates=3, keep=3, steps=320, verbose=False)

@@ -7,11 +7,10 @@ import pytest
 
 from interrep_mjx.demos.bc import behaviour_clone
 from interrep_mjx.demos.dataset import DemoFormatError, load_demos, save_demos
-from interrep_mjx.demos.generate import generate_demos
 from interrep_mjx.demos.retarget import MANO_MIDDLE, MANO_PALM, MANO_TIPS, RetargetConfig, Retargeter
 from interrep_mjx.pipeline import demo_inputs
-from interrep_mjx.rl import Normalizer, Observer, collect, default_config, make_train
-from interrep_mjx.rl.networks import init_params
+from interrep_mjx.rl import Normalizer, Observer, default_config, make_train
+from interrep_mjx.rl.networks import features, init_params, policy_dist
 
 
 def test_retargeting_recovers_known_poses(env):
@@ -41,12 +40,6 @@ def test_retargeting_recovers_known_poses(env):
     assert (np.asarray(qs) >= lo - 1e-6).all() and (np.asarray(qs) <= hi + 1e-6).all()
 
 
-@pytest.fixture(scope="module")
-def demos(env):
-    # 3 candidates x 2 objects = 6 worlds of 320 steps: the program test_env compiled
-    return generate_demos(env, jax.random.PRNGKey(0), candidates=3, keep=3, steps=320, verbose=False)
-
-
 def test_generator_finds_successful_demos(demos):
     rates = demos.meta["success_rate"]
     assert set(rates) == {"sphere_medium", "box_small"}
@@ -65,22 +58,39 @@ def test_dataset_roundtrip_and_errors(demos, tmp_path):
         load_demos(tmp_path / "bad.npz")
 
 
-def test_bc_loss_falls_and_clone_beats_random(env, demos):
-    obs = Observer(env.num_pro, 0)
+def test_bc_loss_falls_and_clone_beats_random(env, demos, vstep):
+    # policy inputs: joint positions + the object's position (a state stand-in for the visual
+    # feature, so that the clone can see where the object is without rendering)
+    obj = slice(env.num_pro, env.num_pro + 3)
+    obs = Observer(env.num_pro, 3, visual=lambda data, oid, key, aux: data.qpos[:, obj])
     d = demos.subset(np.arange(len(demos)))
     d.f_pro, d.action, d.qpos = d.f_pro[:, :200], d.action[:, :200], d.qpos[:, :200]
     samples = demo_inputs(env, obs, d, None, jax.random.PRNGKey(0))
     cfg = default_config()
-    cfg.update(num_envs=6)
     fns = make_train(cfg, env, obs, samples)
-    params = init_params(fns.nets, jax.random.PRNGKey(1), env.num_pro, 0, env.action_size)
+    params = init_params(fns.nets, jax.random.PRNGKey(1), env.num_pro, 3, env.action_size)
     norm = Normalizer.fit(samples.pro, samples.vis)
     cloned, losses = jax.jit(lambda p: behaviour_clone(fns.nets, p, norm, samples, jax.random.PRNGKey(2),
                                                        epochs=60, batch=64, lr=1e-3))(params)
     losses = np.asarray(losses)
     assert losses[-1] < 0.5 * losses[0], losses
-    ids = jnp.array([0, 1, 0, 1, 0, 1])
-    ev = jax.jit(lambda p: fns.evaluate(p, norm, jax.random.PRNGKey(3), ids))
-    _, ret_clone = ev(cloned)
-    _, ret_random = ev(params)
-    assert float(ret_clone.mean()) > float(ret_random.mean()) + 5.0, (ret_clone, ret_random)
+
+    # both policies start where two of the demos started (same object, placement and yaw)
+    pick = np.arange(2) % len(d)
+    q0 = jnp.asarray(d.qpos[pick, 0])
+    yaw = 2 * jnp.arctan2(q0[:, obj.stop + 3], q0[:, obj.stop])   # object quat (w, 0, 0, z)
+    starts = jax.jit(jax.vmap(env.reset_to))(jax.random.split(jax.random.PRNGKey(3), 2),
+                                             jnp.asarray(d.object_id[pick]), q0[:, obj][:, :2], yaw)
+    np.testing.assert_allclose(np.asarray(starts.data.qpos), np.asarray(q0), atol=1e-5)
+
+    def episode_return(p):  # deterministic policy, 2 worlds, the fixture's compiled step
+        act = jax.jit(lambda pro, vis: policy_dist(fns.nets, p, features(fns.nets, p, norm, pro, vis))[0])
+        state = starts
+        total = np.zeros(2)
+        for _ in range(env.horizon):
+            state = vstep(state, act(state.obs["f_pro"], state.data.qpos[:, obj]))
+            total += np.asarray(state.reward)
+        return total
+
+    ret_clone, ret_random = episode_return(cloned), episode_return(params)
+    assert (ret_clone > ret_random).all() and ret_clone.mean() > ret_random.mean() + 2.0, (ret_clone, ret_random)

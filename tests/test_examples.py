@@ -4,7 +4,6 @@ import sys
 from pathlib import Path
 
 import numpy as np
-import trimesh
 
 from conftest import TEST_OBJECTS
 

@@ -100,3 +100,24 @@ def test_dapg_without_demos_runs(point):
     assert np.isfinite(np.asarray(m["episode_return"])).all()
     with pytest.raises(ValueError, match="demonstrations"):
         make_train(default_config(), env, obs, None)
+
+
+def test_nan_loss_skips_the_update_and_is_counted(point):
+    """A non-finite reward in one iteration leaves the parameters unchanged and is logged."""
+    env, obs = point
+
+    class NaNReward(type(env)):
+        def step(self, state, action):
+            nxt = super().step(state, action)
+            return nxt.replace(reward=jnp.where(nxt.info["step"] == 7, jnp.nan, nxt.reward))
+
+    bad = NaNReward(env.config)
+    for algo in ("dapg", "ppo"):
+        cfg = default_config()
+        cfg.update(algo=algo, use_demos=False, num_envs=8, num_iters=1, hidden=(16,))
+        fns = make_train(cfg, bad, obs)
+        runner = fns.init(jax.random.PRNGKey(0))
+        new, m = jax.jit(fns.update)(runner)
+        assert float(m["nan_skipped"]) >= 1
+        for a, b in zip(jax.tree.leaves(runner.params), jax.tree.leaves(new.params)):
+            np.testing.assert_array_equal(np.asarray(a), np.asarray(b))

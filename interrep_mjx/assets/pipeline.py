@@ -25,7 +25,7 @@ import ml_collections
 import numpy as np
 import trimesh
 
-PIPELINE_VERSION = 1
+PIPELINE_VERSION = 2
 MESH_SUFFIXES = (".obj", ".stl", ".ply", ".off", ".glb")
 _log = logging.getLogger(__name__)
 
@@ -180,8 +180,6 @@ def process_mesh(mesh: trimesh.Trimesh, name: str, cfg: ml_collections.ConfigDic
 
     scale = _scale_to_hand(mesh, label, cfg.extent_range)
     mesh.apply_scale(scale)
-    lo, hi = mesh.bounds
-    mesh.apply_translation([-(lo[0] + hi[0]) / 2, -(lo[1] + hi[1]) / 2, -lo[2]])
 
     hulls = []
     for pts in _pieces(mesh, cfg):
@@ -194,6 +192,11 @@ def process_mesh(mesh: trimesh.Trimesh, name: str, cfg: ml_collections.ConfigDic
         raise ObjectError(f"{label}: convex decomposition produced no solid piece")
     if len(hulls) > cfg.max_hulls:
         raise ObjectError(f"{label}: {len(hulls)} convex pieces, more than max_hulls={cfg.max_hulls}")
+    # frame convention on the reduced hulls (what collides and renders), not on the raw mesh
+    pts = np.concatenate([h.vertices for h in hulls])
+    lo, hi = pts.min(0), pts.max(0)
+    for h in hulls:
+        h.apply_translation([-(lo[0] + hi[0]) / 2, -(lo[1] + hi[1]) / 2, -lo[2]])
     com, inertia = _mass_properties(hulls, cfg.mass)
     asset = ObjectAsset(
         name=name, hull_vertices=tuple(np.asarray(h.vertices) for h in hulls),
@@ -250,3 +253,20 @@ def default_objects(cfg: ml_collections.ConfigDict | None = None,
             raise ObjectError(f"unknown default objects {sorted(unknown)}; have {sorted(meshes)}")
         meshes = {k: meshes[k] for k in names}
     return [process_mesh(m, k, cfg, source=f"procedural:{k}") for k, m in meshes.items()]
+
+
+EMBEDDED = "embedded"
+
+
+def load_objects(spec: str | os.PathLike | None, names: Sequence[str] | None = None,
+                 cfg: ml_collections.ConfigDict | None = None) -> list[ObjectAsset]:
+    """Objects named by a CLI/config value: None or "embedded" -> the procedural set, else a
+    folder of meshes; ``names`` keeps only those stems (in the folder's sorted order)."""
+    if spec is None or str(spec) == EMBEDDED:
+        return default_objects(cfg, names)
+    return load_object_dir(spec, cfg, names)
+
+
+def parse_names(text: str | None) -> list[str] | None:
+    """"a,b,c" -> ["a", "b", "c"]; None or "" -> None (all objects)."""
+    return [n.strip() for n in text.split(",") if n.strip()] if text else None

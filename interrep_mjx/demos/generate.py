@@ -59,21 +59,21 @@ def generate_demos(env, key: jax.Array, candidates: int = 16, keep: int = 8, bat
 
 
 def main(argv=None) -> None:
-    import interrep_mjx  # noqa: F401  (CPU pin)
-    from interrep_mjx.assets import ObjectError, default_objects, load_object_dir
+    from interrep_mjx.assets import ObjectError, load_objects, parse_names
     from interrep_mjx.envs import make_env
 
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--out", required=True, help="output .npz")
     p.add_argument("--hand", default="adroit", choices=["adroit"])
     p.add_argument("--objects", default=None, help="folder of OBJ/STL meshes (default: embedded set)")
+    p.add_argument("--object-names", default=None, help="comma list: only these objects of --objects")
     p.add_argument("--candidates", type=int, default=16, help="grasp candidates per object")
     p.add_argument("--keep", type=int, default=8, help="demos kept per object")
     p.add_argument("--batch", type=int, default=1024)
     p.add_argument("--seed", type=int, default=0)
     args = p.parse_args(argv)
     try:
-        objects = load_object_dir(args.objects) if args.objects else default_objects()
+        objects = load_objects(args.objects, parse_names(args.object_names))
     except ObjectError as e:
         p.error(str(e))
     env = make_env(f"{args.hand}_grasp", objects)

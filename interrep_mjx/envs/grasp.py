@@ -153,11 +153,17 @@ class GraspEnv(MjxEnv):
         rng, k_obj, kx, ky, kyaw = jax.random.split(rng, 5)
         if object_id is None:
             object_id = jax.random.randint(k_obj, (), 0, self.num_objects)
-        object_id = jnp.asarray(object_id, jnp.int32)
         x = jax.random.uniform(kx, (), minval=cfg.init_x[0], maxval=cfg.init_x[1])
         y = jax.random.uniform(ky, (), minval=cfg.init_y[0], maxval=cfg.init_y[1])
         yaw = jax.random.uniform(kyaw, (), minval=cfg.init_yaw[0], maxval=cfg.init_yaw[1])
-        start = jnp.array([x, y, 0.0])
+        return self.reset_to(rng, object_id, jnp.stack([x, y]), yaw)
+
+    def reset_to(self, rng: jax.Array, object_id: jax.Array, xy: jax.Array, yaw: jax.Array) -> State:
+        """New episode with a given placement: object_id () int, xy (2,) [m] on the table,
+        yaw () [rad] (e.g. to replay a demonstration's start or evaluate on fixed poses)."""
+        cfg = self.config
+        object_id = jnp.asarray(object_id, jnp.int32)
+        start = jnp.array([xy[0], xy[1], 0.0])
         a = self._obj_qpos
         qpos = self._qpos0.at[a:a + 3].set(start).at[a + 3:a + 7].set(_quat_yaw(yaw))
         model = self.bank.model(object_id)

@@ -111,8 +111,9 @@ def folder_images(path: str, image_size: int) -> np.ndarray:
 
 
 def pretrain(steps: int, batch: int, lr: float, key: jax.Array, enc: ViT, dec: MAEDecoder, sample,
-             extra: np.ndarray | None = None, log_every: int = 50, log=print):
-    """Runs MAE pretraining; returns (encoder variables, losses (steps,))."""
+             extra: np.ndarray | None = None, log_every: int = 50, log=print, max_seconds: float | None = None):
+    """Runs MAE pretraining (at most ``max_seconds`` of wall time when given); returns
+    (encoder variables, losses (steps run,))."""
     k_enc, k_dec, key = jax.random.split(key, 3)
     x0 = jnp.zeros((1, enc.img_size, enc.img_size, 3))
     n = (enc.img_size // enc.patch) ** 2
@@ -141,11 +142,13 @@ def pretrain(steps: int, batch: int, lr: float, key: jax.Array, enc: ViT, dec: M
         if (i + 1) % log_every == 0 or i == steps - 1:
             log(f"[pretrain] step {i + 1}/{steps} loss {np.mean(losses[-log_every:]):.4f} "
                 f"({(i + 1) * batch / (time.time() - t0):.0f} images/s)")
+        if max_seconds is not None and time.time() - t0 > max_seconds:
+            log(f"[pretrain] time limit: stopping after step {i + 1}")
+            break
     return params["enc"], np.asarray(losses)
 
 
 def main(argv=None) -> None:
-    import interrep_mjx  # noqa: F401  (CPU pin)
     from interrep_mjx.vision.encoder import default_weights_path, save_encoder
 
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -157,16 +160,20 @@ def main(argv=None) -> None:
     p.add_argument("--out", default=str(default_weights_path()))
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--tiny", action="store_true", help="depth-2, width-64 ViT (tests, smoke runs)")
+    p.add_argument("--bf16", action="store_true", help="bf16 encoder compute (fp32 parameters; GPU)")
+    p.add_argument("--max_minutes", type=float, default=None, help="stop early (weights are still saved)")
     args = p.parse_args(argv)
-    enc = ViT(img_size=args.image_size, **(dict(dim=64, depth=2, heads=4) if args.tiny else {}))
+    enc = ViT(img_size=args.image_size, dtype=jnp.bfloat16 if args.bf16 else jnp.float32,
+              **(dict(dim=64, depth=2, heads=4) if args.tiny else {}))
     dec = MAEDecoder((args.image_size // 16) ** 2, 16 * 16 * 3, **(dict(dim=32, depth=1, heads=2) if args.tiny else {}))
     sample = scene_image_sampler(args.image_size)
     extra = folder_images(args.images, args.image_size) if args.images else None
     variables, losses = pretrain(args.steps, args.batch, args.lr, jax.random.PRNGKey(args.seed), enc, dec, sample,
-                                 extra, log_every=max(1, min(50, args.steps // 10)))
+                                 extra, log_every=max(1, min(50, args.steps // 10)),
+                                 max_seconds=None if args.max_minutes is None else 60 * args.max_minutes)
     out = Path(args.out)
     save_encoder(out, variables)
-    curve = dict(steps=args.steps, batch=args.batch, lr=args.lr, device=jax.devices()[0].device_kind,
+    curve = dict(steps=len(losses), batch=args.batch, bf16=args.bf16, lr=args.lr, device=jax.devices()[0].device_kind,
                  tiny=args.tiny, loss=losses.tolist())
     out.with_name(out.name + "_loss_curve.json").write_text(json.dumps(curve))
     try:

@@ -1,0 +1,1 @@
+"""Command-line programs: ``train`` (train.py), ``evaluate`` (eval.py). Each has ``main(argv)``."""

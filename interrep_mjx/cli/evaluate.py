@@ -1,0 +1,124 @@
+"""Evaluate a trained run: per-object success table (paper Table I style), JSON + Markdown.
+
+  python eval.py runs/grasp_interrep_dapg --episodes 10
+  python eval.py runs/grasp_interrep_dapg --objects ../shared/objects/grab --episodes 10 --gif out.gif
+
+Every object is tried ``--episodes`` times per seed with the deterministic policy (the
+mean action); success = the object within 3 cm of its target for >= 50 steps. With
+several seeds the table gives the mean and a 95 % interval over seeds.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from interrep_mjx.assets import EMBEDDED, parse_names
+from interrep_mjx.platform import enable_compilation_cache
+
+
+def parse_args(argv=None):
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("run", help="run directory written by train.py")
+    p.add_argument("--objects", default=None,
+                   help="folder of test meshes, or 'embedded' (default: the run's objects)")
+    p.add_argument("--object-names", default=None, help="comma list: only these objects of --objects")
+    p.add_argument("--episodes", type=int, default=10)
+    p.add_argument("--seed", type=int, default=100)
+    p.add_argument("--gif", default=None, help="also write a GIF of one rollout per object")
+    p.add_argument("--name", default=None, help="name of the evaluation (default: the objects folder)")
+    args = p.parse_args(argv)
+    if not (Path(args.run) / "config.json").is_file():
+        p.error(f"{args.run}: not a run directory (no config.json)")
+    if args.objects and args.objects != EMBEDDED and not Path(args.objects).is_dir():
+        p.error(f"--objects: no such folder: {args.objects}")
+    if args.episodes < 1:
+        p.error("--episodes must be >= 1")
+    return args
+
+
+def interval95(values):
+    """(mean, half-width of the 95 % t-interval) over seeds."""
+    import numpy as np
+    from scipy import stats
+    v = np.asarray(values, float)
+    if len(v) < 2:
+        return float(v.mean()), 0.0
+    return float(v.mean()), float(stats.t.ppf(0.975, len(v) - 1) * v.std(ddof=1) / np.sqrt(len(v)))
+
+
+def main(argv=None) -> dict:
+    args = parse_args(argv)
+    enable_compilation_cache()
+    import jax
+    import jax.numpy as jnp
+    import numpy as np
+
+    from interrep_mjx.runs import load_run
+
+    run = Path(args.run)
+    overrides = dict(objects=args.objects, object_names=parse_names(args.object_names)) if args.objects else None
+    loaded = load_run(run, overrides, log=lambda m: print(f"[eval] {m}"))
+    config, env, observer, fns = loaded["config"], loaded["env"], loaded["observer"], loaded["fns"]
+    runners, aux, step = loaded["runners"], loaded["aux"], loaded["iteration"]
+    names = list(env.bank.names) if hasattr(env, "bank") else ["point"]
+    ids = jnp.repeat(jnp.arange(len(names)), args.episodes)
+    evaluate = jax.jit(jax.vmap(lambda r, k: fns.evaluate(r.params, r.norm, k, ids, aux)))
+    keys = jax.random.split(jax.random.PRNGKey(args.seed), len(config["seeds"]))
+    success, ret = map(np.asarray, evaluate(runners, keys))                 # (seeds, O * E)
+    per_obj = success.reshape(len(config["seeds"]), len(names), args.episodes).mean(-1)  # (seeds, O)
+    rows = []
+    for i, n in enumerate(names):
+        m, h = interval95(100 * per_obj[:, i])
+        rows.append(dict(object=n, success=m, ci95=h))
+    mean, half = interval95(100 * per_obj.mean(1))
+    name = args.name or (Path(args.objects).name if args.objects else "train_objects")
+    result = dict(run=str(run), iteration=step, feature=config["feature"], algo=config["algo"],
+                  seeds=config["seeds"], episodes=args.episodes, objects=rows, mean=mean, ci95=half)
+    (run / f"eval_{name}.json").write_text(json.dumps(result, indent=2))
+    md = ["| object | success (%) |", "|---|---|"]
+    md += [f"| {r['object']} | {r['success']:.1f} ± {r['ci95']:.1f} |" for r in rows]
+    md += [f"| **mean** | **{mean:.1f} ± {half:.1f}** |"]
+    (run / f"eval_{name}.md").write_text(
+        f"{config['feature']} / {config['algo']}, iteration {step}, seeds {config['seeds']}, "
+        f"{args.episodes} episodes per object and seed\n\n" + "\n".join(md) + "\n")
+    print("\n".join(md))
+    print(f"wrote {run / f'eval_{name}.json'} and .md")
+    if args.gif:
+        write_gif(env, fns, runners, aux, names, Path(args.gif), observer)
+    return result
+
+
+def write_gif(env, fns, runners, aux, names, path: Path, observer, size: int = 160):
+    """One deterministic rollout per object (first seed), every 4th env step."""
+    import jax
+    import jax.numpy as jnp
+    import numpy as np
+    from PIL import Image
+
+    from interrep_mjx.render import Renderer
+    from interrep_mjx.rl.networks import features, policy_dist
+
+    r0 = jax.tree.map(lambda x: x[0], runners)
+    ren = Renderer.for_env(env, size, size)
+    render = jax.jit(jax.vmap(ren.render_data))
+    step = jax.jit(jax.vmap(env.step))
+    vis_fn = jax.jit(lambda s, k: observer.vis(s, k, aux))
+    act = jax.jit(lambda pro, vis: policy_dist(fns.nets, r0.params, features(fns.nets, r0.params, r0.norm, pro, vis))[0])
+    ids = jnp.arange(len(names))
+    state = jax.jit(jax.vmap(env.reset))(jax.random.split(jax.random.PRNGKey(0), len(names)), ids)
+    frames, vis = [], vis_fn(state, jax.random.PRNGKey(1))
+    for t in range(env.horizon):
+        if t % observer.render_every == 0:
+            vis = vis_fn(state, jax.random.PRNGKey(t))
+        state = step(state, act(state.obs["f_pro"], vis))
+        if t % 4 == 0:
+            rgb = np.asarray(render(state.data, ids)[0])
+            frames.append(Image.fromarray((np.concatenate(list(rgb), 1) * 255).astype(np.uint8)))
+    frames[0].save(path, save_all=True, append_images=frames[1:], duration=80, loop=0)
+    print(f"wrote {path}")
+
+
+if __name__ == "__main__":
+    main()

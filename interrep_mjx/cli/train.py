@@ -1,0 +1,185 @@
+"""Train a grasping policy: BC on demos, then DAPG (or PPO), with InterRep or a baseline feature.
+
+  python train.py --hand adroit --num_envs 64                  # embedded objects, CPU is fine
+  python train.py --feature mvp_glo --algo ppo --objects ../shared/objects/grab --iters 900
+  python train.py --out runs/x --resume                        # continue an interrupted run
+  python train.py ... --coordinator host0:1234 --num_processes 2 --process_id I   # on each host I
+
+A run directory holds config.json, orbax checkpoints, metrics.jsonl and curves.png.
+Ctrl-C saves a checkpoint at the end of the current chunk; a killed run resumes from
+its last checkpoint and, with the same seed, repeats exactly the same iterations.
+"""
+
+from __future__ import annotations
+
+import argparse
+import signal
+import time
+from pathlib import Path
+
+from interrep_mjx.assets import EMBEDDED, parse_names
+from interrep_mjx.platform import enable_compilation_cache, gpu_expected, init_distributed
+from interrep_mjx.runs import build, init_runners
+
+FEATURES = ("interrep", "mvp_glo", "mvp_obj", "mvp_glo_loc", "proprio")
+
+
+def parse_args(argv=None) -> argparse.Namespace:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--task", default="grasp", choices=["grasp", "point_reach"],
+                   help="grasp-and-lift (paper) or the tiny point_reach test task")
+    p.add_argument("--hand", default="adroit", choices=["adroit"])
+    p.add_argument("--algo", default="dapg", choices=["dapg", "ppo"])
+    p.add_argument("--feature", default="interrep", choices=FEATURES)
+    p.add_argument("--objects", default=None, help="folder of OBJ/STL meshes, or 'embedded' (default)")
+    p.add_argument("--object-names", default=None, help="comma list: train only on these objects of --objects")
+    p.add_argument("--demos", default=None, help="demo .npz (default: generated, cached in the run dir)")
+    p.add_argument("--no-demos", action="store_true", help="DAPG from scratch (Eq. 10): no BC, no demo term")
+    p.add_argument("--encoder", default="default",
+                   help="encoder weights: orbax dir, .pth, 'default' (project weights) or 'random'")
+    p.add_argument("--encoder-kind", default="vit_s16", choices=["vit_s16", "resnet50"])
+    p.add_argument("--iters", type=int, default=None, help="RL iterations (default: 900 on GPU, 2 on CPU)")
+    p.add_argument("--num_envs", "--num-envs", type=int, default=64, help="trajectories per iteration")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seeds", default=None, help="comma list: several seeds in one compiled program")
+    p.add_argument("--horizon", type=int, default=None, help="episode length (default: the task's)")
+    p.add_argument("--image_size", "--image-size", type=int, default=224)
+    p.add_argument("--bc_epochs", type=int, default=200)
+    p.add_argument("--bc_lr", type=float, default=1e-5)
+    p.add_argument("--demo_candidates", type=int, default=8, help="scripted candidates per object")
+    p.add_argument("--checkpoint_every", type=int, default=10)
+    p.add_argument("--devices", type=int, default=None,
+                   help="devices to split the worlds over (default: all visible)")
+    p.add_argument("--coordinator", default=None,
+                   help="host:port of process 0 for a multi-process (multi-host) run; with --num_processes, "
+                        "--process_id. The run directory must be on a filesystem all processes share")
+    p.add_argument("--num_processes", type=int, default=1)
+    p.add_argument("--process_id", type=int, default=0)
+    p.add_argument("--out", default=None, help="run directory (default: runs/<task>_<feature>_<algo>)")
+    p.add_argument("--resume", action="store_true", help="continue from the run directory's last checkpoint")
+    p.add_argument("--max_minutes", "--max-minutes", type=float, default=None,
+                   help="stop (checkpointed) after the first chunk that ends past this wall time")
+    args = p.parse_args(argv)
+    if args.num_envs < 1:
+        p.error(f"--num_envs must be >= 1, got {args.num_envs}")
+    if args.image_size % 16:
+        p.error(f"--image_size must be a multiple of 16, got {args.image_size}")
+    if args.objects and args.objects != EMBEDDED and not Path(args.objects).is_dir():
+        p.error(f"--objects: no such folder: {args.objects}")
+    if args.demos and not Path(args.demos).is_file():
+        p.error(f"--demos: no such file: {args.demos}")
+    if args.encoder not in ("default", "random") and not Path(args.encoder).exists():
+        p.error(f"--encoder: no such checkpoint: {args.encoder}")
+    try:
+        args.seed_list = [int(s) for s in args.seeds.split(",")] if args.seeds else [args.seed]
+    except ValueError:
+        p.error(f"--seeds must be a comma list of integers, got {args.seeds!r}")
+    if args.coordinator and not 0 <= args.process_id < args.num_processes:
+        p.error(f"--process_id must be in [0, {args.num_processes}), got {args.process_id}")
+    if args.iters is None:
+        args.iters = 900 if gpu_expected() else 2
+    if args.task == "point_reach":
+        args.feature = "proprio"
+    args.out = Path(args.out or f"runs/{args.task}_{args.feature}_{args.algo}")
+    return args
+
+
+def run_config(args) -> dict:
+    return dict(task=args.task, hand=args.hand, algo=args.algo, feature=args.feature, objects=args.objects,
+                object_names=parse_names(args.object_names),
+                demos=args.demos, no_demos=args.no_demos, encoder=args.encoder, encoder_kind=args.encoder_kind,
+                iters=args.iters, num_envs=args.num_envs, seeds=args.seed_list, horizon=args.horizon,
+                image_size=args.image_size, bc_epochs=args.bc_epochs, bc_lr=args.bc_lr,
+                demo_candidates=args.demo_candidates, checkpoint_every=args.checkpoint_every)
+
+
+def main(argv=None) -> int:
+    args = parse_args(argv)
+    t_call = time.time()
+    enable_compilation_cache()
+    if args.coordinator:
+        init_distributed(args.coordinator, args.num_processes, args.process_id)
+    import jax
+    import numpy as np
+    from jax.experimental.multihost_utils import process_allgather
+
+    from interrep_mjx.rl import checkpoint as ck
+
+    run_dir = args.out
+    config = run_config(args)
+    primary = jax.process_index() == 0  # writes config, metrics and plots; every process checkpoints
+    if args.resume:
+        ck.check_resume(ck.read_config(run_dir), config)
+    elif (run_dir / "checkpoints").exists():
+        raise SystemExit(f"{run_dir} already holds a run; pass --resume to continue it or another --out")
+    if primary:
+        ck.write_config(run_dir, config)
+    log = lambda msg: primary and print(f"[train] {msg}", flush=True)
+    log(f"device: {jax.devices()[0].device_kind} x {jax.device_count()} in {jax.process_count()} process(es); "
+        f"run dir {run_dir}")
+    n_dev = args.devices or jax.device_count()
+    if not 1 <= n_dev <= jax.device_count():
+        raise SystemExit(f"--devices {n_dev}: only {jax.device_count()} visible")
+    if jax.process_count() > 1 and n_dev != jax.device_count():
+        raise SystemExit("--devices: a multi-process run uses every device of every process")
+    mesh = None
+    if n_dev > 1:
+        from jax.sharding import Mesh
+        mesh = Mesh(np.array(jax.devices()[:n_dev]), ("worlds",))
+        log(f"data parallel over {n_dev} devices ({args.num_envs // n_dev} worlds each)")
+    env, observer, fns, demos, aux, encoder, train_cfg = build(config, run_dir, log, mesh)
+    seeds = args.seed_list
+    runners = init_runners(fns, observer, env, demos, aux, seeds, args.bc_epochs if demos is not None else 0,
+                           args.bc_lr, log)
+    start = 0
+    if args.resume:
+        start, runners = ck.restore_state(run_dir, runners)
+        if primary:
+            ck.truncate_metrics(run_dir, start)
+        log(f"resumed from iteration {start}")
+    chunk = max(1, min(args.checkpoint_every, args.iters))
+
+    @jax.jit
+    def run_chunk(runners, aux):
+        def one(r):
+            r = r.replace(aux=aux)
+            r, m = jax.lax.scan(lambda s, _: fns.update(s), r, None, length=chunk)
+            return r.replace(aux=None), m
+        return jax.vmap(one)(runners)
+
+    stop = {"flag": False}
+    signal.signal(signal.SIGINT, lambda *_: stop.update(flag=True) or log("interrupt: saving at end of chunk"))
+    steps_per_iter = args.num_envs * env.horizon * len(seeds)
+    it, t_start = start, time.time()
+    out_of_time = lambda: args.max_minutes is not None and time.time() - t_call > 60 * args.max_minutes
+    while it < args.iters and not stop["flag"] and not out_of_time():
+        t0 = time.time()
+        runners, m = run_chunk(runners, aux)
+        m = jax.tree.map(np.asarray, process_allgather(m, tiled=True))  # (seeds, chunk), global values
+        dt = time.time() - t0
+        rows = []
+        for j in range(chunk):
+            row = {"iteration": it + j + 1}
+            for k, v in m.items():
+                row[k] = float(v[:, j].mean())
+                row[f"{k}_per_seed"] = v[:, j].tolist()
+            rows.append(row)
+        it += chunk
+        if primary:
+            ck.append_metrics(run_dir, rows)
+        ck.save_state(run_dir, it, runners)
+        rate = steps_per_iter * chunk / dt
+        eta = (args.iters - it) * dt / chunk
+        last = rows[-1]
+        log(f"iter {it}/{args.iters}  {rate:,.0f} env-steps/s  return {last['episode_return']:.2f}  "
+            f"success {100 * last['success_rate']:.1f}%  nan {last['nan_resets']:.0f}  "
+            f"ETA {eta / 60:.1f} min")
+    if primary:
+        ck.plot_curves(run_dir)
+    done = "done" if it >= args.iters else "stopped (resume with --resume)"
+    log(f"{done}: {it} iterations, {(time.time() - t_start) / 60:.1f} min this call; see {run_dir}")
+    return it
+
+
+if __name__ == "__main__":
+    main()

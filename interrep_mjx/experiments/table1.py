@@ -1,0 +1,164 @@
+"""Paper Table I: BC + DAPG with each feature type, several seeds, success on held-out objects.
+
+  python -m interrep_mjx.experiments.table1 --objects ../shared/objects/grab --out runs/table1
+  python -m interrep_mjx.experiments.table1 ... --max_minutes 9      # chunked: run again to go on
+  python -m interrep_mjx.experiments.table1 ... --resnet50           # + the Fig. 4 ResNet-50 pair
+
+Split: the meshes of --objects sorted by name, every fourth one (from the first) held out as the
+unseen test set (GRAB's 40 -> 30 train / 10 test), unless --test_names names them; the embedded
+procedural set is the second unseen set (the analogue of the paper's 3DNet column). All runs
+share one demo file (scripted grasp search on the training objects). Every stage is resumable:
+finished runs and evaluations are skipped, unfinished ones continue from their checkpoints.
+Writes <out>/table1.{json,md} (mean and 95 % interval over seeds) and <out>/curves.png.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+from interrep_mjx.assets import EMBEDDED, parse_names
+from interrep_mjx.assets.pipeline import MESH_SUFFIXES
+
+FEATURES = ("proprio", "mvp_glo", "mvp_obj", "mvp_glo_loc", "interrep")
+PAPER = {"interrep": (60.00, 66.30), "mvp_glo_loc": (61.30, 63.00), "mvp_obj": (49.33, 54.03),
+         "mvp_glo": (47.30, 42.00), "proprio": (25.00, 23.56)}  # Table I: GRAB unseen, 3DNet
+
+
+def split_objects(folder: Path, test_names: list[str] | None = None) -> tuple[list[str], list[str]]:
+    """(train, test) mesh stems of a folder: every fourth stem in sorted order is test by default."""
+    stems = sorted(p.stem for p in Path(folder).iterdir() if p.suffix.lower() in MESH_SUFFIXES)
+    if len(stems) < 2:
+        raise SystemExit(f"{folder}: need at least 2 meshes for a train/test split, found {len(stems)}")
+    test = test_names if test_names is not None else stems[::4]
+    unknown = set(test) - set(stems)
+    if unknown:
+        raise SystemExit(f"--test_names: not in {folder}: {sorted(unknown)}")
+    train = [s for s in stems if s not in test]
+    if not train:
+        raise SystemExit("no training object left after the split")
+    return train, list(test)
+
+
+def parse_args(argv=None) -> argparse.Namespace:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--objects", required=True, help="folder of meshes to split (e.g. ../shared/objects/grab)")
+    p.add_argument("--test_names", default=None, help="comma list of held-out stems (default: every 4th)")
+    p.add_argument("--features", default=",".join(FEATURES))
+    p.add_argument("--resnet50", action="store_true", help="also InterRep and MvpGlo with ResNet-50 (Fig. 4)")
+    p.add_argument("--seeds", default="0,1,2")
+    p.add_argument("--iters", type=int, default=900)
+    p.add_argument("--num_envs", type=int, default=80, help="trajectories per iteration (paper: 80)")
+    p.add_argument("--horizon", type=int, default=None)
+    p.add_argument("--image_size", type=int, default=224)
+    p.add_argument("--encoder", default="default")
+    p.add_argument("--bc_epochs", type=int, default=200)
+    p.add_argument("--demos", default=None, help="demo .npz for all runs (default: generated into --out)")
+    p.add_argument("--demo_candidates", type=int, default=16)
+    p.add_argument("--checkpoint_every", type=int, default=10)
+    p.add_argument("--episodes", type=int, default=10, help="evaluation episodes per object and seed")
+    p.add_argument("--no_second_set", action="store_true", help="skip the embedded procedural test set")
+    p.add_argument("--max_minutes", type=float, default=None, help="stop after this wall time (resumable)")
+    p.add_argument("--out", default="runs/table1")
+    args = p.parse_args(argv)
+    args.objects = Path(args.objects)
+    if not args.objects.is_dir():
+        p.error(f"--objects: no such folder: {args.objects}")
+    args.feature_list = parse_names(args.features) or []
+    bad = set(args.feature_list) - set(FEATURES)
+    if bad:
+        p.error(f"--features: unknown {sorted(bad)}; choose from {','.join(FEATURES)}")
+    if args.demos and not Path(args.demos).is_file():
+        p.error(f"--demos: no such file: {args.demos}")
+    args.out = Path(args.out)
+    return args
+
+
+def method_list(args) -> list[tuple[str, str, str]]:
+    """(run name, feature, encoder kind) for every method of the table."""
+    runs = [(f, f, "vit_s16") for f in args.feature_list]
+    if args.resnet50:
+        runs += [(f"{f}_resnet50", f, "resnet50") for f in ("interrep", "mvp_glo")]
+    return runs
+
+
+def _iterations_done(run: Path) -> int:
+    path = run / "metrics.jsonl"
+    return len(path.read_text().splitlines()) if path.is_file() else 0
+
+
+def main(argv=None) -> dict:
+    args = parse_args(argv)
+    t0 = time.time()
+    left = lambda: None if args.max_minutes is None else args.max_minutes - (time.time() - t0) / 60
+    from interrep_mjx.cli import evaluate, train
+    from interrep_mjx.rl.checkpoint import plot_curves, read_metrics
+
+    train_names, test_names = split_objects(args.objects, parse_names(args.test_names))
+    args.out.mkdir(parents=True, exist_ok=True)
+    (args.out / "split.json").write_text(json.dumps(dict(objects=str(args.objects), train=train_names,
+                                                         test=test_names), indent=2))
+    print(f"[table1] {len(train_names)} train / {len(test_names)} test objects; split in {args.out / 'split.json'}")
+    demos = Path(args.demos) if args.demos else args.out / "demos.npz"
+    if not demos.is_file():
+        from interrep_mjx.demos import generate
+        generate.main(["--out", str(demos), "--objects", str(args.objects), "--object-names",
+                       ",".join(train_names), "--candidates", str(args.demo_candidates), "--keep", "4"])
+    evals = [("grab_test", str(args.objects), test_names)] + ([] if args.no_second_set else [("procedural", EMBEDDED, None)])
+    table = {}
+    for name, feature, kind in method_list(args):
+        run = args.out / name
+        if left() is not None and left() <= 0:
+            print(f"[table1] out of time before {name}; run the same command again to continue")
+            break
+        if _iterations_done(run) < args.iters:
+            flags = ["--objects", str(args.objects), "--object-names", ",".join(train_names), "--feature", feature,
+                     "--encoder-kind", kind, "--encoder", args.encoder, "--seeds", args.seeds, "--iters",
+                     str(args.iters), "--num_envs", str(args.num_envs), "--image_size", str(args.image_size),
+                     "--bc_epochs", str(args.bc_epochs), "--checkpoint_every", str(args.checkpoint_every),
+                     "--demos", str(demos), "--out", str(run)]
+            flags += ["--horizon", str(args.horizon)] if args.horizon else []
+            flags += ["--max_minutes", str(left())] if left() is not None else []
+            train.main(flags + (["--resume"] if (run / "config.json").is_file() else []))
+        if _iterations_done(run) < args.iters:
+            print(f"[table1] {name}: {_iterations_done(run)}/{args.iters} iterations; run again to continue")
+            break
+        table[name] = {}
+        for set_name, folder, names in evals:
+            path = run / f"eval_{set_name}.json"
+            if path.is_file() and json.loads(path.read_text())["iteration"] >= args.iters:
+                table[name][set_name] = json.loads(path.read_text())
+                continue
+            flags = [str(run), "--objects", folder, "--episodes", str(args.episodes), "--name", set_name]
+            table[name][set_name] = evaluate.main(flags + (["--object-names", ",".join(names)] if names else []))
+    plot_curves(args.out, {name: read_metrics(args.out / name) for name, _, _ in method_list(args)
+                           if (args.out / name / "metrics.jsonl").is_file()}, args.out / "curves.png")
+    result = dict(split=dict(train=train_names, test=test_names), seeds=parse_names(args.seeds), iters=args.iters,
+                  num_envs=args.num_envs, episodes=args.episodes, complete=len(table) == len(method_list(args)),
+                  methods={n: {s: dict(mean=e["mean"], ci95=e["ci95"]) for s, e in t.items()} for n, t in table.items()})
+    write_table(args.out, result, [s for s, _, _ in evals])
+    return result
+
+
+def write_table(out: Path, result: dict, sets: list[str]) -> None:
+    """<out>/table1.json and a Markdown table (ours, with the paper's numbers beside them)."""
+    (out / "table1.json").write_text(json.dumps(result, indent=2))
+    lines = [f"Success (%) on unseen objects, mean ± 95 % interval over seeds {result['seeds']}, "
+             f"{result['iters']} DAPG iterations x {result['num_envs']} trajectories, {result['episodes']} episodes "
+             f"per object and seed" + ("" if result["complete"] else " (INCOMPLETE: not every method has finished)"),
+             "", "| method | " + " | ".join(sets) + " | average | paper (GRAB / 3DNet) |",
+             "|---" * (len(sets) + 3) + "|"]
+    for name, per_set in result["methods"].items():
+        vals = [per_set[s]["mean"] for s in sets]
+        cells = [f"{per_set[s]['mean']:.1f} ± {per_set[s]['ci95']:.1f}" for s in sets]
+        paper = PAPER.get(name)
+        lines.append(f"| {name} | " + " | ".join(cells) + f" | {sum(vals) / len(vals):.1f} | "
+                     + (f"{paper[0]:.1f} / {paper[1]:.1f}" if paper else "—") + " |")
+    (out / "table1.md").write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,85 @@
+"""Object pipeline: procedural set, convex pieces within MJX limits, mass properties, cache, errors."""
+
+import time
+
+import numpy as np
+import pytest
+import trimesh
+
+from interrep_mjx.assets import ObjectError, default_config, default_objects, load_mesh, load_object_dir, process_mesh
+from interrep_mjx.assets.procedural import default_object_meshes
+
+
+def test_default_set_fits_mjx_and_the_hand(objects):
+    cfg = default_config()
+    assert len(default_object_meshes()) >= 19
+    for o in objects:
+        assert 1 <= o.num_hulls <= cfg.max_hulls
+        assert all(len(v) <= cfg.max_hull_vertices for v in o.hull_vertices)
+        assert o.mass == pytest.approx(0.5)
+        pts = np.concatenate(o.hull_vertices)
+        assert pts[:, 2].min() == pytest.approx(0.0, abs=1e-9)             # resting on z = 0
+        assert np.abs(pts[:, :2].max(0) + pts[:, :2].min(0)).max() < 1e-6   # centred in x, y
+        assert cfg.extent_range[0] - 1e-9 <= o.extent.max() <= cfg.extent_range[1] + 1e-9
+        assert np.all(np.linalg.eigvalsh(o.inertia) > 0)
+        assert np.all(o.com >= pts.min(0)) and np.all(o.com <= pts.max(0))
+
+
+def test_concave_object_gets_several_pieces():
+    (mug,) = default_objects(names=["mug"])
+    assert mug.num_hulls >= 3
+
+
+def test_box_inertia_matches_formula():
+    cfg = default_config()
+    cfg.extent_range = (0.01, 1.0)
+    box = process_mesh(trimesh.creation.box((0.04, 0.06, 0.08)), "b", cfg)
+    m, (a, b, c) = 0.5, (0.04, 0.06, 0.08)
+    np.testing.assert_allclose(np.diag(box.inertia), m / 12 * np.array([b * b + c * c, a * a + c * c, a * a + b * b]),
+                               rtol=1e-6)
+
+
+def test_cache_is_keyed_by_content_and_parameters(tmp_path):
+    cfg = default_config()
+    cfg.cache_dir = str(tmp_path)
+    mesh = trimesh.creation.torus(major_radius=0.03, minor_radius=0.01)
+    t0 = time.perf_counter()
+    a = process_mesh(mesh, "t", cfg)
+    first = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    b = process_mesh(mesh, "t", cfg)
+    assert time.perf_counter() - t0 < first / 5
+    assert all(np.array_equal(x, y) for x, y in zip(a.hull_vertices, b.hull_vertices))
+    cfg.max_hulls = 2
+    c = process_mesh(mesh, "t", cfg)
+    assert c.num_hulls <= 2 and len(list((tmp_path / "objects").glob("*.npz"))) == 2
+
+
+def test_bad_meshes_give_clear_errors(tmp_path):
+    bad = tmp_path / "broken.stl"
+    bad.write_bytes(b"solid x\nfacet garbage\n")
+    with pytest.raises(ObjectError, match="broken.stl"):
+        load_mesh(bad)
+    empty = tmp_path / "empty.obj"
+    empty.write_text("# nothing\n")
+    with pytest.raises(ObjectError, match="empty.obj: (empty|unreadable)"):
+        load_mesh(empty)
+    flat = trimesh.Trimesh([[0, 0, 0], [0.1, 0, 0], [0, 0.1, 0], [0.1, 0.1, 0]], [[0, 1, 2], [1, 3, 2]])
+    with pytest.raises(ObjectError, match="flat: degenerate scale"):
+        process_mesh(flat, "flat")
+    cfg = default_config()
+    cfg.update(decompose=False, max_hulls=2)
+    three = trimesh.util.concatenate([trimesh.creation.box((0.02,) * 3).apply_translation((x, 0, 0))
+                                      for x in (0.0, 0.05, 0.1)])
+    with pytest.raises(ObjectError, match="3 convex pieces, more than max_hulls=2"):
+        process_mesh(three, "three", cfg)
+    with pytest.raises(ObjectError, match="no such object folder"):
+        load_object_dir(tmp_path / "absent")
+    with pytest.raises(ObjectError, match="no mesh files"):
+        load_object_dir(_empty_dir(tmp_path))
+
+
+def _empty_dir(tmp_path):
+    d = tmp_path / "nothing_here"
+    d.mkdir()
+    return d

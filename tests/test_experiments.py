@@ -1,0 +1,44 @@
+"""Table I driver: split, one tiny BC + DAPG run per method, held-out evaluation, table, resume."""
+
+import json
+
+import pytest
+import trimesh
+
+from interrep_mjx.assets.procedural import default_object_meshes
+from interrep_mjx.demos.dataset import save_demos
+from interrep_mjx.experiments import table1
+
+
+def test_split_is_every_fourth_and_checked(tmp_path):
+    for i in range(9):
+        trimesh.creation.box((0.03, 0.03, 0.03)).export(tmp_path / f"o{i}.obj")
+    train, test = table1.split_objects(tmp_path)
+    assert test == ["o0", "o4", "o8"] and len(train) == 6 and not set(train) & set(test)
+    with pytest.raises(SystemExit, match="not in"):
+        table1.split_objects(tmp_path, ["nope"])
+
+
+def test_table1_runs_evaluates_and_resumes(tmp_path, demos):
+    meshes = default_object_meshes()
+    folder = tmp_path / "objects"
+    folder.mkdir()
+    for name in ("sphere_medium", "box_small", "cylinder_small"):  # the demos' two objects + one unseen
+        meshes[name].export(folder / f"{name}.obj")
+    demo_file = save_demos(tmp_path / "demos.npz", demos)
+    argv = ["--objects", str(folder), "--test_names", "cylinder_small", "--features", "proprio", "--seeds", "0,1",
+            "--iters", "2", "--num_envs", "4", "--horizon", "20", "--bc_epochs", "2", "--checkpoint_every", "1",
+            "--episodes", "2", "--no_second_set", "--demos", str(demo_file), "--out", str(tmp_path / "t1")]
+    result = table1.main(argv)
+    assert result["complete"] and result["split"]["test"] == ["cylinder_small"]
+    cell = result["methods"]["proprio"]["grab_test"]
+    assert 0.0 <= cell["mean"] <= 100.0
+    ev = json.loads((tmp_path / "t1" / "proprio" / "eval_grab_test.json").read_text())
+    assert [r["object"] for r in ev["objects"]] == ["cylinder_small"] and ev["seeds"] == [0, 1]
+    md = (tmp_path / "t1" / "table1.md").read_text()
+    assert "| proprio |" in md and "25.0 / 23.6" in md
+    assert (tmp_path / "t1" / "curves.png").is_file()
+    # a second call finds everything done and rebuilds the same table without training again
+    mtime = (tmp_path / "t1" / "proprio" / "metrics.jsonl").stat().st_mtime
+    assert table1.main(argv)["methods"] == result["methods"]
+    assert (tmp_path / "t1" / "proprio" / "metrics.jsonl").stat().st_mtime == mtime
