@@ -17,8 +17,8 @@ from PIL import Image
 
 from interrep_mjx.assets import default_objects
 from interrep_mjx.envs import make_env
-from interrep_mjx.render import HAND, OBJECT, OTHER, Renderer
-from interrep_mjx.render.renderer import _subtree
+from interrep_mjx.render import Renderer
+from interrep_mjx.render.reference import mujoco_reference
 
 DOCS = Path(__file__).resolve().parents[1] / "docs"
 
@@ -40,22 +40,7 @@ def main():
     b = ren.object_body
     rgb, depth, _, label = map(np.asarray, ren.render(jnp.asarray(d.geom_xpos), jnp.asarray(d.geom_xmat.reshape(-1, 3, 3)),
                                                       jnp.asarray(d.xpos[b]), jnp.asarray(d.xmat[b].reshape(3, 3)), 0))
-    ref = mujoco.Renderer(mj, args.size, args.size)
-    opt = mujoco.MjvOption()
-    opt.geomgroup[:] = [1, 1, 1, 1, 0, 0]
-    ref.update_scene(d, "fixed", scene_option=opt)
-    ref_rgb = ref.render().copy()
-    ref.enable_depth_rendering()
-    ref.update_scene(d, "fixed", scene_option=opt)
-    ref_depth = ref.render().copy()
-    ref.disable_depth_rendering()
-    ref.enable_segmentation_rendering()
-    ref.update_scene(d, "fixed", scene_option=opt)
-    seg = ref.render()[..., 0].copy()
-    ref.close()
-    lab = np.where(_subtree(mj, mj.body("forearm").id)[mj.geom_bodyid], HAND, OTHER)
-    lab[env.bank.slot_geoms] = OBJECT
-    ref_label = np.where(seg >= 0, lab[np.maximum(seg, 0)], 0)
+    ref_rgb, ref_depth, ref_label = mujoco_reference(mj, d, env.bank.slot_geoms, args.size)
     both = (label > 0) & (ref_label > 0)
     print(f"labels equal on {100 * (label == ref_label).mean():.2f} % of pixels; "
           f"depth |diff| < 2 mm on {100 * (np.abs(depth - ref_depth)[both] < 2e-3).mean():.2f} % of hit pixels")

@@ -132,3 +132,16 @@ def test_reward_terms_and_success_counter(env, scripted):
     np.testing.assert_array_equal(near.sum(0) + (np.linalg.norm(np.asarray(final.obs["object_pos"]) - target[0], axis=-1) < 0.03), counted)
     np.testing.assert_array_equal(np.asarray(final.metrics["success"]), (counted >= 50).astype(np.float32))
     assert np.asarray(final.metrics["success"]).sum() >= 1
+
+
+def test_geom_pair_cap_saturation_is_reported(env, scripted, vreset, vstep):
+    """max_geom_pairs (default 4) lets MJX collide only the closest hand capsules with each hull:
+    a closed hand around the object saturates it and says so; an open hand far away does not."""
+    final, traj = scripted
+    z = np.asarray(traj["state"][:, :, 32])
+    held = (z[120:320] > 0.08).all(axis=0)
+    over = np.asarray(final.metrics["geom_pairs_overflow"])
+    assert held.any() and (over[held] == 1.0).all(), (held, over)
+    state = vreset(jax.random.split(jax.random.PRNGKey(0), 2), jnp.array([0, 1]))
+    state = vstep(state, jnp.zeros((2, env.action_size)))
+    assert (np.asarray(state.metrics["geom_pairs_overflow"]) == 0.0).all()

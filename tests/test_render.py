@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from interrep_mjx.render import BACKGROUND, HAND, OBJECT, OTHER, Renderer
+from interrep_mjx.render.reference import mujoco_reference
 
 ANALYTIC = """
 <mujoco>
@@ -84,30 +85,14 @@ def test_matches_mujoco_renderer(env):
     mj, d = _adroit_pose(env)
     size = 64
     try:
-        ref = mujoco.Renderer(mj, size, size)
-    except Exception as e:  # no OpenGL (OSMesa/EGL) on this machine
-        pytest.skip(f"MuJoCo's reference renderer cannot start here: {type(e).__name__}: {e}")
-    opt = mujoco.MjvOption()
-    opt.geomgroup[:] = [1, 1, 1, 1, 0, 0]  # visible groups + the object's hulls (group 3)
-    try:
-        ref.enable_depth_rendering()
-        ref.update_scene(d, "fixed", scene_option=opt)
-        ref_depth = ref.render().copy()
-        ref.disable_depth_rendering()
-        ref.enable_segmentation_rendering()
-        ref.update_scene(d, "fixed", scene_option=opt)
-        ref_seg = ref.render()[..., 0].copy()
-    finally:
-        ref.close()
+        _, ref_depth, ref_label = mujoco_reference(mj, d, env.bank.slot_geoms, size)
+    except RuntimeError as e:  # no OpenGL (OSMesa/EGL) on this machine
+        pytest.skip(str(e))
     ren = Renderer.for_env(env, size, size)
     _, depth, _, label = jax.jit(ren.render)(
         jnp.asarray(d.geom_xpos), jnp.asarray(d.geom_xmat.reshape(-1, 3, 3)),
         jnp.asarray(d.xpos[ren.object_body]), jnp.asarray(d.xmat[ren.object_body].reshape(3, 3)), 1)
     depth, label = np.asarray(depth), np.asarray(label)
-    hand = np.isin(mj.geom_bodyid, np.flatnonzero(_hand_bodies(mj)))
-    lab = np.where(hand, HAND, OTHER)
-    lab[env.bank.slot_geoms] = OBJECT
-    ref_label = np.where(ref_seg >= 0, lab[np.maximum(ref_seg, 0)], BACKGROUND)
     assert (ref_label == HAND).sum() > 20 and (ref_label == OBJECT).sum() > 10
     pad = np.pad(ref_label, 1, mode="edge")
     interior = np.all([pad[1 + dv:size + 1 + dv, 1 + du:size + 1 + du] == ref_label
@@ -115,11 +100,6 @@ def test_matches_mujoco_renderer(env):
     assert (label == ref_label)[interior].mean() >= 0.99
     both = (label != BACKGROUND) & (ref_label != BACKGROUND)
     assert (np.abs(depth - ref_depth)[both] < 2e-3).mean() >= 0.99
-
-
-def _hand_bodies(mj):
-    from interrep_mjx.render.renderer import _subtree
-    return _subtree(mj, mj.body("forearm").id)
 
 
 def test_vmap_over_worlds_equals_single(env, vreset, vstep):

@@ -141,6 +141,8 @@ class GraspEnv(MjxEnv):
         self._tri_valid = jnp.asarray(self.bank.render_valid)
         self._data0 = mjx.make_data(mj)
         self._qpos0 = jnp.asarray(mj.qpos0)
+        pairs, group, self._num_capped = _capped_pair_groups(mj, cfg.max_geom_pairs)
+        self._capped_pairs, self._capped_group = jnp.asarray(pairs), jnp.asarray(group)
 
     @property
     def num_objects(self) -> int:
@@ -193,6 +195,7 @@ class GraspEnv(MjxEnv):
         info = {**info, "step": info["step"] + 1,
                 "success_count": info["success_count"] + (near & ok).astype(jnp.int32)}
         contacts, n_active = self._contacts(data)
+        pairs_over = self._pairs_overflow(model, data)
         obs = self._observe(data, info, contacts)
         terms = self._reward_terms(data, info, obs, contacts)
         scales = cfg.reward_config.scales
@@ -200,7 +203,7 @@ class GraspEnv(MjxEnv):
         reward = jnp.where(ok, reward, 0.0)
         done = ((info["step"] >= self.horizon) | ~ok).astype(jnp.float32)
         metrics = self._metrics(data, info, terms, contacts, nan=(~ok).astype(jnp.float32),
-                                n_active=n_active)
+                                n_active=n_active, pairs_over=pairs_over)
         return state.replace(data=data, obs=obs, reward=reward, done=done, metrics=metrics, info=info)
 
     def _restart(self, data: mjx.Data, info: dict) -> mjx.Data:
@@ -224,6 +227,19 @@ class GraspEnv(MjxEnv):
         hand_obj = active & (self._is_object_geom[g1] ^ self._is_object_geom[g2]) & (part >= 0)
         onehot = jax.nn.one_hot(part, len(self.part_names)) * hand_obj[:, None]
         return (onehot.sum(0) > 0).astype(jnp.float32), active.sum()
+
+    def _pairs_overflow(self, model: mjx.Model, data: mjx.Data) -> jax.Array:
+        """() 1.0 when a collision group capped by max_geom_pairs had more pairs within contact
+        range (bounding spheres closer than the pair's margin) than the cap: MJX then collided only
+        the cap's closest pairs and may have dropped contacts."""
+        if self._num_capped == 0:
+            return jnp.zeros(())
+        g1, g2 = self._capped_pairs[:, 0], self._capped_pairs[:, 1]
+        gap = jnp.linalg.norm(data.geom_xpos[g2] - data.geom_xpos[g1], axis=-1)
+        gap = gap - model.geom_rbound[g1] - model.geom_rbound[g2]
+        near = gap < jnp.maximum(model.geom_margin[g1], model.geom_margin[g2])
+        count = jax.ops.segment_sum(near.astype(jnp.int32), self._capped_group, self._num_capped)
+        return (count > self.config.max_geom_pairs).any().astype(jnp.float32)
 
     def surface_distance(self, points: jax.Array, data: mjx.Data, object_id: jax.Array) -> jax.Array:
         """(N,) distance [m] from world points (N, 3) to the object's surface (0 inside it)."""
@@ -271,7 +287,7 @@ class GraspEnv(MjxEnv):
         near = jnp.linalg.norm(obs["object_pos"] - info["target_pos"]) < self.config.success_radius
         return self.config.success_bonus * near.astype(jnp.float32)
 
-    def _metrics(self, data, info, terms, contacts, nan, n_active=None) -> dict:
+    def _metrics(self, data, info, terms, contacts, nan, n_active=None, pairs_over=None) -> dict:
         cfg = self.config
         metrics = {f"reward/{k}": v for k, v in terms.items()}
         metrics["success"] = (info["success_count"] >= cfg.success_steps).astype(jnp.float32)
@@ -284,4 +300,23 @@ class GraspEnv(MjxEnv):
         active = jnp.zeros(()) if n_active is None else n_active.astype(jnp.float32)
         metrics["contacts_active"] = active
         metrics["contact_overflow"] = (active >= cap).astype(jnp.float32) if cap > 0 else jnp.zeros(())
+        metrics["geom_pairs_overflow"] = jnp.zeros(()) if pairs_over is None else pairs_over
         return metrics
+
+
+def _capped_pair_groups(mj: mujoco.MjModel, cap: int) -> tuple[np.ndarray, np.ndarray, int]:
+    """MJX's collision groups (geom types, mesh ids) with more candidate pairs than max_geom_pairs
+    ``cap``, which MJX truncates to the cap's closest pairs: (pairs (P, 2) geom ids, group (P,)
+    index, number of groups). Mirrors mjx collision_driver's grouping; planes are never capped."""
+    from mujoco.mjx._src.collision_driver import geom_pairs
+    if cap <= 0:
+        return np.zeros((0, 2), np.int32), np.zeros(0, np.int32), 0
+    groups: dict[tuple, list] = {}
+    no_cap = {int(mujoco.mjtGeom.mjGEOM_PLANE), int(mujoco.mjtGeom.mjGEOM_HFIELD)}
+    for g1, g2, _ in geom_pairs(mj):
+        types = (int(mj.geom_type[g1]), int(mj.geom_type[g2]))
+        if not set(types) & no_cap:
+            groups.setdefault(types + (int(mj.geom_dataid[g1]), int(mj.geom_dataid[g2])), []).append((g1, g2))
+    big = [v for v in groups.values() if len(v) > cap]
+    pairs = np.array([p for v in big for p in v], np.int32).reshape(-1, 2)
+    return pairs, np.repeat(np.arange(len(big)), [len(v) for v in big]).astype(np.int32), len(big)
