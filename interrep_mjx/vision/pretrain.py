@@ -184,7 +184,8 @@ def main(argv=None) -> None:
         plt.plot(losses)
         plt.xlabel("step")
         plt.ylabel("MAE loss (masked patches)")
-        plt.title(f"MAE pretraining, batch {args.batch}, {curve['device']}")
+        plt.title(f"MAE pretraining{' (tiny ViT)' if args.tiny else ''}, {args.image_size} px, "
+                  f"batch {args.batch}, {curve['device']}")
         plt.tight_layout()
         plt.savefig(out.with_name(out.name + "_loss_curve.png"), dpi=120)
     except ImportError:
