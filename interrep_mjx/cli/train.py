@@ -19,9 +19,8 @@ from pathlib import Path
 
 from interrep_mjx.assets import EMBEDDED, parse_names
 from interrep_mjx.platform import enable_compilation_cache, gpu_expected, init_distributed
+from interrep_mjx.features.registry import FEATURES
 from interrep_mjx.runs import build, init_runners
-
-FEATURES = ("interrep", "mvp_glo", "mvp_obj", "mvp_glo_loc", "proprio")
 
 
 def parse_args(argv=None) -> argparse.Namespace:

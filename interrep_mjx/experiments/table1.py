@@ -21,8 +21,8 @@ from pathlib import Path
 
 from interrep_mjx.assets import EMBEDDED, parse_names
 from interrep_mjx.assets.pipeline import MESH_SUFFIXES
+from interrep_mjx.features.registry import FEATURES
 
-FEATURES = ("proprio", "mvp_glo", "mvp_obj", "mvp_glo_loc", "interrep")
 PAPER = {"interrep": (60.00, 66.30), "mvp_glo_loc": (61.30, 63.00), "mvp_obj": (49.33, 54.03),
          "mvp_glo": (47.30, 42.00), "proprio": (25.00, 23.56)}  # Table I: GRAB unseen, 3DNet
 
