@@ -14,10 +14,9 @@ import argparse
 import _common
 import jax
 import jax.numpy as jnp
-import numpy as np
 
 from interrep_mjx.assets import default_objects
-from interrep_mjx.demos.scripted import GraspParams, ScriptedGrasp, rollout
+from interrep_mjx.demos.scripted import GraspParams, ScriptedGrasp, held_after_lift, rollout
 from interrep_mjx.envs import make_env
 
 OFFSETS = ((-0.01, -0.01), (-0.01, -0.015), (-0.02, -0.01))  # (dy, dz) [m]
@@ -39,8 +38,7 @@ def main():
     script = ScriptedGrasp(env)
     run = jax.jit(lambda r, i, q: rollout(env, script, r, i, q, steps=320))
     _, traj = run(jax.random.PRNGKey(args.seed), ids, params)
-    z = np.asarray(traj["state"][:, :, 32])
-    held = (z[120:320] > 0.08).all(0).reshape(len(OFFSETS), 2, args.reps)
+    held = held_after_lift(env, traj).reshape(len(OFFSETS), 2, args.reps)
     res = dict(device=info, reps=args.reps, seed=args.seed, flex=1.6, results=[
         dict(dy=dy, dz=dz, held_sphere=int(h[0].sum()), held_box=int(h[1].sum()), worlds=2 * args.reps)
         for (dy, dz), h in zip(OFFSETS, held)])

@@ -21,7 +21,8 @@ import mujoco
 import numpy as np
 
 from interrep_mjx.assets import default_objects
-from interrep_mjx.demos.scripted import ScriptedGrasp, default_params, rollout
+from interrep_mjx.demos.scripted import (LIFTED_BY, ScriptedGrasp, default_params, held_after_lift,
+                                         object_heights, rollout)
 from interrep_mjx.envs import make_env
 
 SETTINGS = {
@@ -71,9 +72,8 @@ def grasp_rate(env, n: int = 64) -> dict:
     params = jax.tree.map(lambda x: jnp.broadcast_to(x, (n,) + x.shape), default_params())
     ids = jnp.arange(n) % env.num_objects
     final, traj = jax.jit(lambda r: rollout(env, script, r, ids, params, steps=320))(jax.random.PRNGKey(0))
-    z = np.asarray(traj["state"][:, :, 32])
-    lifted = z[120] > 0.1
-    held = (z[120:320] > 0.08).all(0)
+    lifted = object_heights(env, traj)[LIFTED_BY] > 0.1
+    held = held_after_lift(env, traj)
     return dict(worlds=n, lifted=float(lifted.mean()), held_200_steps=float(held.mean()),
                 success=float(np.asarray(final.metrics["success"]).mean()))
 

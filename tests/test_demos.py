@@ -10,7 +10,7 @@ from interrep_mjx.demos.dataset import DemoFormatError, load_demos, save_demos
 from interrep_mjx.demos.retarget import MANO_MIDDLE, MANO_PALM, MANO_TIPS, RetargetConfig, Retargeter
 from interrep_mjx.pipeline import demo_inputs
 from interrep_mjx.rl import Normalizer, Observer, default_config, make_train
-from interrep_mjx.rl.networks import features, init_params, policy_dist
+from interrep_mjx.rl.networks import action_dist, init_params
 
 
 def test_retargeting_recovers_known_poses(env):
@@ -84,7 +84,7 @@ def test_bc_loss_falls_and_clone_beats_random(env, demos, vstep):
     np.testing.assert_allclose(np.asarray(starts.data.qpos), np.asarray(q0), atol=1e-5)
 
     def episode_return(p):  # deterministic policy, 2 worlds, the fixture's compiled step
-        act = jax.jit(lambda pro, vis: policy_dist(fns.nets, p, features(fns.nets, p, norm, pro, vis))[0])
+        act = jax.jit(lambda pro, vis: action_dist(fns.nets, p, norm, pro, vis)[0])
         state = starts
         total = np.zeros(2)
         for _ in range(env.horizon):

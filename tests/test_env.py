@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from conftest import batch
-from interrep_mjx.demos.scripted import ScriptedGrasp, default_params, rollout
+from interrep_mjx.demos.scripted import (LIFTED_BY, ScriptedGrasp, default_params, held_after_lift,
+                                         object_heights, rollout)
 from interrep_mjx.platform import cpu_pin_needed
 
 
@@ -106,14 +107,14 @@ def scripted(env):
     return run(jax.random.PRNGKey(0), jnp.zeros(n, jnp.int32), params)
 
 
-def test_closed_grasp_holds_object_200_steps(scripted):
+def test_closed_grasp_holds_object_200_steps(env, scripted):
     _, traj = scripted
-    z = np.asarray(traj["state"][:, :, 32])  # object z (qpos order: f_pro 30, object pos 3)
-    lifted = z[120] > 0.1
-    held = (z[120:320] > 0.08).all(axis=0)
+    z = object_heights(env, traj)
+    lifted = z[LIFTED_BY] > 0.1
+    held = held_after_lift(env, traj)
     # the scripted grasp is not perfect (some worlds drop the ball), but under the env's
     # solver settings a closed grasp must hold a 0.5 kg object in several worlds
-    assert held.sum() >= 2, (lifted, z[120:320].min(axis=0))
+    assert held.sum() >= 2, (lifted, z[LIFTED_BY:LIFTED_BY + 200].min(axis=0))
 
 
 def test_reward_terms_and_success_counter(env, scripted):
@@ -138,8 +139,7 @@ def test_geom_pair_cap_saturation_is_reported(env, scripted, vreset, vstep):
     """max_geom_pairs (default 4) lets MJX collide only the closest hand capsules with each hull:
     a closed hand around the object saturates it and says so; an open hand far away does not."""
     final, traj = scripted
-    z = np.asarray(traj["state"][:, :, 32])
-    held = (z[120:320] > 0.08).all(axis=0)
+    held = held_after_lift(env, traj)
     over = np.asarray(final.metrics["geom_pairs_overflow"])
     assert held.any() and (over[held] == 1.0).all(), (held, over)
     state = vreset(jax.random.split(jax.random.PRNGKey(0), 2), jnp.array([0, 1]))

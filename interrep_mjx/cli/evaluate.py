@@ -98,14 +98,14 @@ def write_gif(env, fns, runners, aux, names, path: Path, observer, size: int = 1
     from PIL import Image
 
     from interrep_mjx.render import Renderer
-    from interrep_mjx.rl.networks import features, policy_dist
+    from interrep_mjx.rl.networks import action_dist
 
     r0 = jax.tree.map(lambda x: x[0], runners)
     ren = Renderer.for_env(env, size, size)
     render = jax.jit(jax.vmap(ren.render_data))
     step = jax.jit(jax.vmap(env.step))
     vis_fn = jax.jit(lambda s, k: observer.vis(s, k, aux))
-    act = jax.jit(lambda pro, vis: policy_dist(fns.nets, r0.params, features(fns.nets, r0.params, r0.norm, pro, vis))[0])
+    act = jax.jit(lambda pro, vis: action_dist(fns.nets, r0.params, r0.norm, pro, vis)[0])
     ids = jnp.arange(len(names))
     state = jax.jit(jax.vmap(env.reset))(jax.random.split(jax.random.PRNGKey(0), len(names)), ids)
     frames, vis = [], vis_fn(state, jax.random.PRNGKey(1))

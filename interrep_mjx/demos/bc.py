@@ -11,12 +11,12 @@ import jax
 import jax.numpy as jnp
 import optax
 
-from interrep_mjx.rl.networks import Networks, Normalizer, features, policy_dist
+from interrep_mjx.rl.networks import Networks, Normalizer, action_dist
 from interrep_mjx.rl.train import Demos
 
 
 def bc_loss(nets: Networks, params: dict, norm: Normalizer, pro, vis, action) -> jax.Array:
-    mean, _ = policy_dist(nets, params, features(nets, params, norm, pro, vis))
+    mean, _ = action_dist(nets, params, norm, pro, vis)
     return jnp.mean(jnp.sum((mean - action) ** 2, -1))
 
 

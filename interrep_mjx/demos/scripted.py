@@ -172,3 +172,16 @@ def rollout(env: GraspEnv, script: ScriptedGrasp, rng: jax.Array, object_ids: ja
 
     (state, _), traj = jax.lax.scan(body, (state, plan), None, length=steps)
     return state, traj
+
+
+LIFTED_BY = 120  # env step by which the scripted lift is done (rollouts of >= 320 steps hold for 200 more)
+
+
+def object_heights(env: GraspEnv, traj: dict) -> np.ndarray:
+    """(T, B) object z [m] of a ``rollout`` trajectory (obs["state"] = f_pro, object position, ...)."""
+    return np.asarray(traj["state"][:, :, env.num_pro + 2])
+
+
+def held_after_lift(env: GraspEnv, traj: dict, steps: int = 200, min_height: float = 0.08) -> np.ndarray:
+    """(B,) bool: the object stayed above ``min_height`` for ``steps`` env steps after the lift."""
+    return (object_heights(env, traj)[LIFTED_BY:LIFTED_BY + steps] > min_height).all(0)

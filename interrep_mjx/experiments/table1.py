@@ -84,17 +84,13 @@ def method_list(args) -> list[tuple[str, str, str]]:
     return runs
 
 
-def _iterations_done(run: Path) -> int:
-    path = run / "metrics.jsonl"
-    return len(path.read_text().splitlines()) if path.is_file() else 0
-
-
 def main(argv=None) -> dict:
     args = parse_args(argv)
     t0 = time.time()
     left = lambda: None if args.max_minutes is None else args.max_minutes - (time.time() - t0) / 60
     from interrep_mjx.cli import evaluate, train
     from interrep_mjx.rl.checkpoint import plot_curves, read_metrics
+    done = lambda run: len(read_metrics(run))  # iterations finished (one metrics row each)
 
     train_names, test_names = split_objects(args.objects, parse_names(args.test_names))
     args.out.mkdir(parents=True, exist_ok=True)
@@ -113,7 +109,7 @@ def main(argv=None) -> dict:
         if left() is not None and left() <= 0:
             print(f"[table1] out of time before {name}; run the same command again to continue")
             break
-        if _iterations_done(run) < args.iters:
+        if done(run) < args.iters:
             flags = ["--objects", str(args.objects), "--object-names", ",".join(train_names), "--feature", feature,
                      "--encoder-kind", kind, "--encoder", args.encoder, "--seeds", args.seeds, "--iters",
                      str(args.iters), "--num_envs", str(args.num_envs), "--image_size", str(args.image_size),
@@ -122,14 +118,15 @@ def main(argv=None) -> dict:
             flags += ["--horizon", str(args.horizon)] if args.horizon else []
             flags += ["--max_minutes", str(left())] if left() is not None else []
             train.main(flags + (["--resume"] if (run / "config.json").is_file() else []))
-        if _iterations_done(run) < args.iters:
-            print(f"[table1] {name}: {_iterations_done(run)}/{args.iters} iterations; run again to continue")
+        if done(run) < args.iters:
+            print(f"[table1] {name}: {done(run)}/{args.iters} iterations; run again to continue")
             break
         table[name] = {}
         for set_name, folder, names in evals:
             path = run / f"eval_{set_name}.json"
-            if path.is_file() and json.loads(path.read_text())["iteration"] >= args.iters:
-                table[name][set_name] = json.loads(path.read_text())
+            saved = json.loads(path.read_text()) if path.is_file() else None
+            if saved is not None and saved["iteration"] >= args.iters:
+                table[name][set_name] = saved
                 continue
             flags = [str(run), "--objects", folder, "--episodes", str(args.episodes), "--name", set_name]
             table[name][set_name] = evaluate.main(flags + (["--object-names", ",".join(names)] if names else []))

@@ -121,6 +121,12 @@ def policy_dist(nets: Networks, params: dict, feat: jax.Array) -> tuple[jax.Arra
     return nets.policy.apply(params["pi"], feat), jnp.maximum(params["log_std"], LOG_STD_MIN)
 
 
+def action_dist(nets: Networks, params: dict, norm: Normalizer, pro: jax.Array,
+                vis: jax.Array) -> tuple[jax.Array, jax.Array]:
+    """(mean (..., A), log_std (A,)) of the policy straight from raw inputs pro (..., P), vis (..., V)."""
+    return policy_dist(nets, params, features(nets, params, norm, pro, vis))
+
+
 def value(nets: Networks, params: dict, feat: jax.Array) -> jax.Array:
     return nets.value.apply(params["v"], feat)[..., 0]
 

@@ -14,7 +14,7 @@ from typing import Callable, NamedTuple
 import jax
 import jax.numpy as jnp
 
-from interrep_mjx.rl.networks import Networks, Normalizer, features, log_prob, policy_dist
+from interrep_mjx.rl.networks import Networks, Normalizer, action_dist, log_prob
 
 
 @dataclasses.dataclass(frozen=True)
@@ -74,7 +74,7 @@ def collect(env, observer: Observer, nets: Networks, params: dict, norm: Normali
     def env_step(carry, k):
         state, vis = carry
         pro = observer.pro(state)
-        mean, log_std = policy_dist(nets, params, features(nets, params, norm, pro, vis))
+        mean, log_std = action_dist(nets, params, norm, pro, vis)
         noise = jnp.zeros_like(mean) if deterministic else jax.random.normal(k, mean.shape)
         action = mean + jnp.exp(log_std) * noise
         nxt = jax.vmap(env.step)(state, action)
