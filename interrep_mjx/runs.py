@@ -10,16 +10,21 @@ from pathlib import Path
 from interrep_mjx.platform import gpu_expected
 
 
+# train.py's --task -> registered env name ({hand} is filled in)
+TASK_ENVS = {"grasp": "{hand}_grasp", "drawer_open": "drawer_open", "point_reach": "point_reach"}
+TASKS_WITHOUT_DEMOS = ("drawer_open", "point_reach")  # trained from scratch (paper Eq. 10)
+
+
 def build(config: dict, run_dir: Path, log=print, mesh=None):
     """Env, observer, train functions, demos, encoder from a run config (mesh: device mesh for
     data parallelism over worlds, or None)."""
     import jax
     import jax.numpy as jnp
 
-    from interrep_mjx.assets import load_objects
+    from interrep_mjx.assets import closest_shapes, load_objects
     from interrep_mjx.demos.dataset import load_demos, remap_objects, save_demos
     from interrep_mjx.demos.generate import generate_demos
-    from interrep_mjx.envs import make_env
+    from interrep_mjx.envs import default_config as default_env_config, make_env
     from interrep_mjx.pipeline import build_observer, demo_inputs
     from interrep_mjx.rl import Observer, default_config, make_train
     from interrep_mjx.vision import make_encoder
@@ -32,12 +37,22 @@ def build(config: dict, run_dir: Path, log=print, mesh=None):
         observer = Observer(6, 0)
         train_cfg.update(hidden=(64, 64), use_demos=False)
         return env, observer, make_train(train_cfg, env, observer, mesh=mesh), None, None, None, train_cfg
-    names = config.get("object_names")
-    log("objects: " + (config["objects"] or "embedded procedural set") + (f" ({len(names)} named)" if names else ""))
-    objects = load_objects(config["objects"], names)
-    env_cfg = {"horizon": config["horizon"]} if config["horizon"] else {}
-    env = make_env(f"{config['hand']}_grasp", objects, env_cfg)
-    log(f"env: {env.num_objects} objects, {env.action_size} actions, horizon {env.horizon}")
+    env_name = TASK_ENVS[config["task"]].format(hand=config["hand"])
+    env_cfg = default_env_config(env_name)
+    env_cfg.hand = config["hand"]
+    if config["horizon"]:
+        env_cfg.horizon = config["horizon"]
+    objects = None
+    if env_name != "drawer_open":
+        names = config.get("object_names")
+        log("objects: " + (config["objects"] or "embedded procedural set") + (f" ({len(names)} named)" if names else ""))
+        objects = load_objects(config["objects"], names)
+        if config.get("protocol_objects") and not names and env_cfg.train_objects:
+            # the hand's protocol trains on a few objects (Allegro: 4), evaluation on the others
+            objects = closest_shapes(objects, dict(env_cfg.train_objects))
+            log(f"objects for the {config['hand']} protocol: {', '.join(o.name for o in objects)}")
+    env = make_env(env_name, objects, env_cfg)
+    log(f"env {env_name}: {env.num_objects} objects, {env.action_size} actions, horizon {env.horizon}")
     encoder = None
     if config["feature"] != "proprio":
         dtype = jnp.bfloat16 if gpu_expected() else jnp.float32

@@ -23,11 +23,12 @@ def test_retargeting_recovers_known_poses(env):
     palm, tips, mid = jax.vmap(rt.keypoints)(q_true)
     obj = palm + jnp.array([0.0, 0.05, -0.06])            # the object, in the shared world frame
     # a "human" hand 1/k the robot's size holding the same object: k * v_H = v_R for every vector
-    palm_h = obj - (obj - palm) / cfg.scale
+    k = rt.scale
+    palm_h = obj - (obj - palm) / k
     kp = jnp.zeros((t, 21, 3))
     kp = kp.at[:, jnp.array(MANO_PALM)].set(palm_h[:, None])
-    kp = kp.at[:, jnp.array(MANO_TIPS)].set(palm_h[:, None] + (tips - palm[:, None]) / cfg.scale)
-    kp = kp.at[:, jnp.array(MANO_MIDDLE)].set(palm_h[:, None] + (mid - palm[:, None]) / cfg.scale)
+    kp = kp.at[:, jnp.array(MANO_TIPS)].set(palm_h[:, None] + (tips - palm[:, None]) / k)
+    kp = kp.at[:, jnp.array(MANO_MIDDLE)].set(palm_h[:, None] + (mid - palm[:, None]) / k)
     kp = kp.at[:, jnp.array([3, 7, 11, 15, 19])].set(kp[:, jnp.array(MANO_TIPS)])  # DIPs: unused
     q0 = q_true[0].at[6:].set(0.2).at[:6].add(jnp.array([0.02, 0.02, -0.02, 0.05, 0.0, 0.0]))
     qs = jax.jit(rt.solve_sequence)(kp, obj, q0)

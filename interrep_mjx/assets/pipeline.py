@@ -69,6 +69,10 @@ class ObjectAsset:
     def num_hulls(self) -> int:
         return len(self.hull_vertices)
 
+    def with_mass(self, mass: float) -> "ObjectAsset":
+        """The same object with total mass ``mass`` [kg] (same density distribution)."""
+        return dataclasses.replace(self, mass=float(mass), inertia=self.inertia * (mass / self.mass))
+
     def render_triangles(self) -> np.ndarray:
         """(F, 3, 3) triangle corners of all hulls, object frame (the render mesh)."""
         return np.concatenate([v[f] for v, f in zip(self.hull_vertices, self.hull_faces)])
@@ -265,6 +269,23 @@ def load_objects(spec: str | os.PathLike | None, names: Sequence[str] | None = N
     if spec is None or str(spec) == EMBEDDED:
         return default_objects(cfg, names)
     return load_object_dir(spec, cfg, names)
+
+
+def closest_shapes(objects: Sequence[ObjectAsset], wanted: dict[str, Sequence[float]]) -> list[ObjectAsset]:
+    """For each wanted name, the object of that name, else the not-yet-chosen object whose
+    bounding-box proportions (sorted sides / longest side, (3,)) are closest to the wanted ones."""
+    shape = lambda o: np.sort(o.extent)[::-1] / o.extent.max()
+    left = list(range(len(objects)))
+    chosen = []
+    for name, proportions in wanted.items():
+        if not left:
+            break
+        same = [i for i in left if objects[i].name == name]
+        best = same[0] if same else min(
+            left, key=lambda i: float(np.linalg.norm(shape(objects[i]) - np.asarray(proportions))))
+        left.remove(best)
+        chosen.append(objects[best])
+    return chosen
 
 
 def parse_names(text: str | None) -> list[str] | None:

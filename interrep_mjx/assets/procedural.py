@@ -66,6 +66,14 @@ def _hammer() -> trimesh.Trimesh:
     return _concat(handle, head)
 
 
+def drawer_handle() -> trimesh.Trimesh:
+    """A U-shaped drawer handle [m]: a 10 cm bar (x) 4 cm in front of the drawer face (-y) on two
+    posts; three separate boxes, so one convex piece each without decomposition."""
+    bar = _moved(creation.box((0.10, 0.015, 0.015)), (0.0, -0.04, 0.0))
+    posts = [_moved(creation.box((0.012, 0.04, 0.012)), (x, -0.02, 0.0)) for x in (-0.044, 0.044)]
+    return _concat(bar, *posts)
+
+
 def default_object_meshes() -> dict[str, trimesh.Trimesh]:
     """Returns the embedded default objects, name -> mesh in metres."""
     meshes: dict[str, trimesh.Trimesh] = {}

@@ -4,8 +4,8 @@
   python eval.py runs/grasp_interrep_dapg --objects ../shared/objects/grab --episodes 10 --gif out.gif
 
 Every object is tried ``--episodes`` times per seed with the deterministic policy (the
-mean action); success = the object within 3 cm of its target for >= 50 steps. With
-several seeds the table gives the mean and a 95 % interval over seeds.
+mean action); success = the task's criterion (Adroit grasp: the object within 3 cm of its
+target for >= 50 steps). With several seeds the table gives the mean and a 95 % interval over seeds.
 """
 
 from __future__ import annotations
@@ -58,7 +58,8 @@ def main(argv=None) -> dict:
     from interrep_mjx.runs import load_run
 
     run = Path(args.run)
-    overrides = dict(objects=args.objects, object_names=parse_names(args.object_names)) if args.objects else None
+    overrides = (dict(objects=args.objects, object_names=parse_names(args.object_names), protocol_objects=False)
+                 if args.objects else None)
     loaded = load_run(run, overrides, log=lambda m: print(f"[eval] {m}"))
     config, env, observer, fns = loaded["config"], loaded["env"], loaded["observer"], loaded["fns"]
     runners, aux, step = loaded["runners"], loaded["aux"], loaded["iteration"]

@@ -1,6 +1,8 @@
 """Train a grasping policy: BC on demos, then DAPG (or PPO), with InterRep or a baseline feature.
 
   python train.py --hand adroit --num_envs 64                  # embedded objects, CPU is fine
+  python train.py --hand allegro                               # Allegro protocol (4 train objects)
+  python train.py --task drawer_open --hand adroit             # drawer opening, from scratch
   python train.py --feature mvp_glo --algo ppo --objects ../shared/objects/grab --iters 900
   python train.py --out runs/x --resume                        # continue an interrupted run
   python train.py ... --coordinator host0:1234 --num_processes 2 --process_id I   # on each host I
@@ -20,14 +22,15 @@ from pathlib import Path
 from interrep_mjx.assets import EMBEDDED, parse_names
 from interrep_mjx.platform import enable_compilation_cache, gpu_expected, init_distributed
 from interrep_mjx.features.registry import FEATURES
-from interrep_mjx.runs import build, init_runners
+from interrep_mjx.envs.hands import HANDS
+from interrep_mjx.runs import TASK_ENVS, TASKS_WITHOUT_DEMOS, build, init_runners
 
 
 def parse_args(argv=None) -> argparse.Namespace:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--task", default="grasp", choices=["grasp", "point_reach"],
-                   help="grasp-and-lift (paper) or the tiny point_reach test task")
-    p.add_argument("--hand", default="adroit", choices=["adroit"])
+    p.add_argument("--task", default="grasp", choices=sorted(TASK_ENVS),
+                   help="grasp-and-lift (paper), drawer_open (from scratch) or the tiny point_reach test task")
+    p.add_argument("--hand", default="adroit", choices=sorted(HANDS))
     p.add_argument("--algo", default="dapg", choices=["dapg", "ppo"])
     p.add_argument("--feature", default="interrep", choices=FEATURES)
     p.add_argument("--objects", default=None, help="folder of OBJ/STL meshes, or 'embedded' (default)")
@@ -79,13 +82,15 @@ def parse_args(argv=None) -> argparse.Namespace:
         args.iters = 900 if gpu_expected() else 2
     if args.task == "point_reach":
         args.feature = "proprio"
+    if args.task in TASKS_WITHOUT_DEMOS:
+        args.no_demos = True
     args.out = Path(args.out or f"runs/{args.task}_{args.feature}_{args.algo}")
     return args
 
 
 def run_config(args) -> dict:
     return dict(task=args.task, hand=args.hand, algo=args.algo, feature=args.feature, objects=args.objects,
-                object_names=parse_names(args.object_names),
+                object_names=parse_names(args.object_names), protocol_objects=True,
                 demos=args.demos, no_demos=args.no_demos, encoder=args.encoder, encoder_kind=args.encoder_kind,
                 iters=args.iters, num_envs=args.num_envs, seeds=args.seed_list, horizon=args.horizon,
                 image_size=args.image_size, bc_epochs=args.bc_epochs, bc_lr=args.bc_lr,

@@ -60,11 +60,11 @@ def generate_demos(env, key: jax.Array, candidates: int = 16, keep: int = 8, bat
 
 def main(argv=None) -> None:
     from interrep_mjx.assets import ObjectError, load_objects, parse_names
-    from interrep_mjx.envs import make_env
+    from interrep_mjx.envs import HANDS, make_env
 
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--out", required=True, help="output .npz")
-    p.add_argument("--hand", default="adroit", choices=["adroit"])
+    p.add_argument("--hand", default="adroit", choices=sorted(HANDS))
     p.add_argument("--objects", default=None, help="folder of OBJ/STL meshes (default: embedded set)")
     p.add_argument("--object-names", default=None, help="comma list: only these objects of --objects")
     p.add_argument("--candidates", type=int, default=16, help="grasp candidates per object")

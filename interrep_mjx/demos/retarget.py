@@ -5,7 +5,7 @@ Per frame t, minimise over the robot joint angles q_t (the 6 arm DoF included):
     sum_i Huber_0.02( k * v_i^H  -  v_i^R(q_t) )  +  4e-3 * ||q_t - q_{t-1}||^2
 
 with v = vectors palm -> fingertips, palm -> middle joints and palm -> object, k the
-human-to-robot scale (1.2 by default), joint limits respected by projection, warm
+human-to-robot scale (per hand: 1.2 Adroit, 1.5 Allegro), joint limits respected by projection, warm
 started from the previous frame's solution (a ``lax.scan`` over frames); sequences are
 solved in batch with ``jax.vmap``. Robot vectors come from MJX forward kinematics.
 
@@ -35,16 +35,21 @@ MANO_TIPS = (4, 8, 12, 16, 20)          # thumb, index, middle, ring, little
 MANO_MIDDLE = (2, 6, 10, 14, 18)        # PIP joints
 MANO_PALM = (0, 1, 5, 9, 13, 17)        # wrist + MCPs
 
-# robot keypoints in the same finger order (thumb, index, middle, ring, little)
+# robot keypoints of the human fingers they match (``fingers``: indices into thumb, index,
+# middle, ring, little; a 4-finger hand drops the little finger), and the default scale k
 HAND_KEYPOINTS = {
     "adroit": dict(tips=("S_thtip", "S_fftip", "S_mftip", "S_rftip", "S_lftip"),
-                   middle=("thmiddle", "ffmiddle", "mfmiddle", "rfmiddle", "lfmiddle"), palm="palm"),
+                   middle=("thmiddle", "ffmiddle", "mfmiddle", "rfmiddle", "lfmiddle"), palm="palm",
+                   fingers=(0, 1, 2, 3, 4), scale=1.2),
+    "allegro": dict(tips=("S_thtip", "S_fftip", "S_mftip", "S_rftip"),
+                    middle=("th_medial", "ff_medial", "mf_medial", "rf_medial"), palm="palm",
+                    fingers=(0, 1, 2, 3), scale=1.5),
 }
 
 
 @dataclasses.dataclass(frozen=True)
 class RetargetConfig:
-    scale: float = 1.2          # k: human vectors are scaled by this before matching
+    scale: float | None = None  # k: human vectors are scaled by this (None: the hand's default)
     huber_delta: float = 0.02   # metres
     smooth: float = 4e-3
     steps: int = 300            # Adam steps per frame
@@ -52,11 +57,11 @@ class RetargetConfig:
     object_weight: float = 1.0
 
 
-def human_vectors(keypoints: jax.Array, object_pos: jax.Array) -> jax.Array:
-    """(11, 3): palm->5 tips, palm->5 middle joints, palm->object for one frame."""
+def human_vectors(keypoints: jax.Array, object_pos: jax.Array, fingers=(0, 1, 2, 3, 4)) -> jax.Array:
+    """(2F + 1, 3): palm->F tips, palm->F middle joints, palm->object for one frame (F fingers)."""
     palm = keypoints[jnp.array(MANO_PALM)].mean(0)
-    return jnp.concatenate([keypoints[jnp.array(MANO_TIPS)] - palm, keypoints[jnp.array(MANO_MIDDLE)] - palm,
-                            (object_pos - palm)[None]])
+    tips, mid = (jnp.array([idx[f] for f in fingers]) for idx in (MANO_TIPS, MANO_MIDDLE))
+    return jnp.concatenate([keypoints[tips] - palm, keypoints[mid] - palm, (object_pos - palm)[None]])
 
 
 class Retargeter:
@@ -66,6 +71,8 @@ class Retargeter:
         mj = env.mj_model
         hand = HAND_KEYPOINTS[env.config.hand]
         self.config = config
+        self.scale = config.scale or hand["scale"]
+        self._fingers = tuple(hand["fingers"])
         self.env = env
         self.nq_robot = env.num_pro
         self._tips = jnp.array([mujoco.mj_name2id(mj, mujoco.mjtObj.mjOBJ_SITE, s) for s in hand["tips"]])
@@ -78,7 +85,7 @@ class Retargeter:
         self._qpos0 = env._qpos0
 
     def keypoints(self, q: jax.Array) -> tuple[jax.Array, jax.Array, jax.Array]:
-        """Robot palm (3,), tips (5, 3), middle joints (5, 3) for robot joints q (nq_robot,)."""
+        """Robot palm (3,), tips (F, 3), middle joints (F, 3) for robot joints q (nq_robot,)."""
         qpos = self._qpos0.at[: self.nq_robot].set(q)
         tips = site_positions(self._model, self._data, qpos, self._tips)
         bodies = body_positions(self._model, self._data, qpos, jnp.concatenate([self._palm, self._mid]))
@@ -90,7 +97,7 @@ class Retargeter:
 
     def frame_loss(self, q, q_prev, target_vectors, object_pos, smooth):
         cfg = self.config
-        r = self.robot_vectors(q, object_pos) - cfg.scale * target_vectors
+        r = self.robot_vectors(q, object_pos) - self.scale * target_vectors
         w = jnp.ones(r.shape[0]).at[-1].set(cfg.object_weight)
         huber = optax.losses.huber_loss(jnp.linalg.norm(r, axis=-1), delta=cfg.huber_delta)
         return jnp.sum(w * huber) + smooth * jnp.sum((q - q_prev) ** 2)
@@ -102,7 +109,7 @@ class Retargeter:
         must equal k times the human's, so a larger robot hand stands further from the object."""
         cfg = self.config
         opt = optax.adam(optax.cosine_decay_schedule(cfg.lr, cfg.steps, alpha=0.01))  # settles, no ringing
-        targets = jax.vmap(human_vectors)(keypoints, object_pos)
+        targets = jax.vmap(lambda k, o: human_vectors(k, o, self._fingers))(keypoints, object_pos)
 
         def frame(q_prev, x):
             tv, op, smooth = x

@@ -16,15 +16,14 @@ from __future__ import annotations
 
 import jax
 import jax.numpy as jnp
+import mujoco
 import numpy as np
 from flax import struct
 
 from interrep_mjx.demos.kinematics import servo_ctrl, solve_site_ik
 from interrep_mjx.envs.base import State
-from interrep_mjx.envs.grasp import HANDS, GraspEnv
-
-PHASES = dict(t_descend=25, t_close=45, t_lift=70, approach_height=0.08, integral_gain=0.04,
-              max_yaw=0.4)
+from interrep_mjx.envs.grasp import GraspEnv
+from interrep_mjx.envs.hands import HANDS
 
 
 @struct.dataclass
@@ -80,6 +79,8 @@ class ScriptedGrasp:
         self._yaw_joint = hand["yaw_joint"]
         self._n_arm = len(hand["arm_kd"])
         self._close_pose = hand["close_pose"]
+        self._open_pose = jnp.asarray(hand.get("open_pose", np.zeros(mj.nu - len(hand["arm_kd"]))),
+                                      jnp.float32)
         jnt = mj.actuator_trnid[:, 0]
         self._act_qpos = jnp.asarray(mj.jnt_qposadr[jnt])
         self._act_dof = jnp.asarray(mj.jnt_dofadr[jnt])
@@ -87,6 +88,11 @@ class ScriptedGrasp:
         rng = mj.jnt_range[jnt]
         self._lo, self._hi = jnp.asarray(rng[:, 0]), jnp.asarray(rng[:, 1])
         self._palm_site = int(env._site_ids[-1])
+        self.phases = hand["phases"]
+        # world directions (3, 3) of the three arm slides: the lift integral moves along them
+        d = mujoco.MjData(mj)
+        mujoco.mj_kinematics(mj, d)
+        self._slide_axes = jnp.asarray(d.xaxis[:3])
 
     def _object_yaw(self, state: State) -> jax.Array:
         w, x, y, z = state.obs["object_quat"]
@@ -96,7 +102,7 @@ class ScriptedGrasp:
         """Hand yaw: candidate yaw (+ object yaw, with its 180-degree symmetry, where aligned)."""
         yaw = params.align * self._object_yaw(state) + params.yaw
         yaw = (yaw + np.pi / 2) % np.pi - np.pi / 2
-        return jnp.clip(yaw, -PHASES["max_yaw"], PHASES["max_yaw"])
+        return jnp.clip(yaw, -self.phases["max_yaw"], self.phases["max_yaw"])
 
     def _ik(self, state: State, target: jax.Array, yaw: jax.Array, q_arm: jax.Array) -> jax.Array:
         env = self.env
@@ -117,7 +123,8 @@ class ScriptedGrasp:
         grasp = centre + offset
         q0 = state.data.qpos[: self._n_arm]
         q_grasp = self._ik(state, grasp, yaw, q0)
-        q_above = self._ik(state, grasp + jnp.array([0.0, 0.0, PHASES["approach_height"]]), yaw, q_grasp)
+        q_above = self._ik(state, grasp + jnp.array([0.0, 0.0, self.phases["approach_height"]]), yaw,
+                           q_grasp)
         return ScriptState(q_above=q_above, q_grasp=q_grasp, q_lift=q_grasp, integral=jnp.zeros(3))
 
     def _height(self, state: State) -> jax.Array:
@@ -125,25 +132,26 @@ class ScriptedGrasp:
 
     def act(self, script: ScriptState, state: State, params: GraspParams) -> tuple[ScriptState, jax.Array]:
         """(new script state, action (nu,) in [-1, 1]) for the current env state of one world."""
-        env, t = self.env, state.info["step"]
+        env, t, ph = self.env, state.info["step"], self.phases
         obj = state.obs["object_pos"]
         # lift start: palm goes to target - (object - palm), solved once
         palm = state.obs["fingertips"][-1]
         lift_goal = state.info["target_pos"] - (obj - palm)
         yaw = script.q_grasp[self._yaw_joint]
-        q_lift = jax.lax.cond(t == PHASES["t_lift"],
+        q_lift = jax.lax.cond(t == ph["t_lift"],
                               lambda: self._ik(state, lift_goal, yaw, script.q_grasp),
                               lambda: script.q_lift)
         err = state.info["target_pos"] - obj
-        gain = PHASES["integral_gain"]
-        settle = (t >= PHASES["t_lift"]) & (jnp.linalg.norm(err) < 0.05)  # no wind-up on the way up
+        gain = ph["integral_gain"]
+        settle = (t >= ph["t_lift"]) & (jnp.linalg.norm(err) < 0.05)  # no wind-up on the way up
         integral = jnp.where(settle, script.integral + jnp.clip(gain * err, -0.002, 0.002),
                              script.integral)
-        a = jnp.clip((t - PHASES["t_descend"]) / (PHASES["t_close"] - PHASES["t_descend"]), 0.0, 1.0)
-        q_arm = jnp.where(t < PHASES["t_lift"], (1 - a) * script.q_above + a * script.q_grasp,
-                          q_lift.at[:3].add(jnp.array([-integral[0], integral[2], integral[1]])))
-        close = jnp.clip((t - PHASES["t_close"]) / (PHASES["t_lift"] - PHASES["t_close"]), 0.0, 1.0)
-        q_hand = close * jnp.asarray(self._close_pose(params.flex), dtype=jnp.float32)
+        a = jnp.clip((t - ph["t_descend"]) / (ph["t_close"] - ph["t_descend"]), 0.0, 1.0)
+        q_arm = jnp.where(t < ph["t_lift"], (1 - a) * script.q_above + a * script.q_grasp,
+                          q_lift.at[:3].add(self._slide_axes @ integral))
+        close = jnp.clip((t - ph["t_close"]) / (ph["t_lift"] - ph["t_close"]), 0.0, 1.0)
+        closed = jnp.asarray(self._close_pose(params.flex), dtype=jnp.float32)
+        q_hand = self._open_pose + close * (closed - self._open_pose)
         q_ref = jnp.clip(jnp.concatenate([q_arm, q_hand]), self._lo, self._hi)
         model = env.bank.model(state.info["object_id"])
         ctrl = servo_ctrl(model, state.data, q_ref, self._act_dof, self._kd)

@@ -8,20 +8,17 @@ import ml_collections
 
 from interrep_mjx.assets.pipeline import ObjectAsset
 from interrep_mjx.envs.base import MjxEnv, State
-from interrep_mjx.envs import grasp, point
-
-
-def _grasp(hand: str):
-    def make(objects: Sequence[ObjectAsset], config: ml_collections.ConfigDict) -> MjxEnv:
-        config.hand = hand
-        return grasp.GraspEnv(objects, config)
-    return make
-
+from interrep_mjx.envs import drawer, grasp, point
+from interrep_mjx.envs.hands import HANDS
 
 _REGISTRY: dict[str, tuple[Callable, Callable]] = {
-    "adroit_grasp": (grasp.default_config, _grasp("adroit")),
+    "adroit_grasp": (grasp.default_config, grasp.GraspEnv),
+    "allegro_grasp": (grasp.allegro_config, grasp.GraspEnv),
+    "drawer_open": (drawer.default_config, lambda objects, config: drawer.DrawerEnv(config)),
     "point_reach": (point.default_config, lambda objects, config: point.PointReach(config)),
 }
+# envs that bring their own objects (make_env's objects argument is unused)
+_OWN_OBJECTS = ("drawer_open", "point_reach")
 
 
 def env_names() -> list[str]:
@@ -44,10 +41,10 @@ def make_env(name: str, objects: Sequence[ObjectAsset] | None = None,
         cfg = config
     elif config:
         cfg.update(config)
-    if objects is None and name != "point_reach":
+    if objects is None and name not in _OWN_OBJECTS:
         from interrep_mjx.assets import default_objects
         objects = default_objects()
     return _REGISTRY[name][1](objects, cfg)
 
 
-__all__ = ["MjxEnv", "State", "default_config", "env_names", "make_env"]
+__all__ = ["HANDS", "MjxEnv", "State", "default_config", "env_names", "make_env"]

@@ -28,7 +28,7 @@ import numpy as np
 from mujoco import mjx
 
 from interrep_mjx.assets.pipeline import ObjectAsset
-from interrep_mjx.envs.scene import build_model, slot_geom_ids
+from interrep_mjx.envs.scene import SceneSource, build_model, slot_geom_ids
 
 DISABLED_MARGIN = -1.0e6  # contact active iff dist < margin: a slot with this never touches anything
 
@@ -72,18 +72,19 @@ class ObjectBank:
       extent: (O, 3) bounding-box size, metres.
     """
 
-    def __init__(self, scene: str, objects: Sequence[ObjectAsset], num_slots: int,
+    def __init__(self, scene: SceneSource, objects: Sequence[ObjectAsset], num_slots: int,
                  friction: float = 1.0, options: dict | None = None,
-                 numerics: dict | None = None, colors: np.ndarray | None = None):
+                 numerics: dict | None = None, colors: np.ndarray | None = None,
+                 object_body: str = "object"):
         if not objects:
             raise ValueError("an object bank needs at least one object")
         self.names = tuple(o.name for o in objects)
         self.num_slots = num_slots
         self.colors = np.asarray(colors if colors is not None else _palette(len(objects)), np.float32)
         self.mj_models = [build_model(scene, o, num_slots, friction, tuple(self.colors[i]), options,
-                                      numerics)
+                                      numerics, object_body)
                           for i, o in enumerate(objects)]
-        self.slot_geoms = slot_geom_ids(self.mj_models[0], num_slots)
+        self.slot_geoms = slot_geom_ids(self.mj_models[0], num_slots, object_body)
         models = []
         for obj, mj in zip(objects, self.mj_models):
             m = mjx.put_model(mj)  # before the margin edit: put_model rejects mesh margins

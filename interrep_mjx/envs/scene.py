@@ -10,6 +10,7 @@ switches off (so every object compiles to the same model layout).
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Callable, Union
 
 import mujoco
 import numpy as np
@@ -24,12 +25,36 @@ OBJECT_CONAFFINITY = 1
 HULL_GROUP = 3
 
 
+SceneSource = Union[str, Path, Callable[[], mujoco.MjSpec]]  # an MJCF file, or a fresh-spec builder
+
+
 def scene_path(name: str) -> Path:
     """Path of a scene MJCF shipped in scenes/ (e.g. 'adroit/adroit_grasp.xml')."""
     path = SCENES_DIR / name
     if not path.is_file():
         raise FileNotFoundError(f"scene file not found: {path}")
     return path
+
+
+def load_spec(scene: SceneSource) -> mujoco.MjSpec:
+    """A fresh, editable MjSpec of a scene file or of a scene builder."""
+    return scene() if callable(scene) else mujoco.MjSpec.from_file(str(scene))
+
+
+def attach_task(hand_scene: str | Path, task_scene: str | Path, body: str, prefix: str
+                ) -> Callable[[], mujoco.MjSpec]:
+    """Scene builder: the hand scene with its free object body replaced by ``body`` of the task
+    scene (and its subtree), attached to the world with names prefixed by ``prefix``."""
+    def build() -> mujoco.MjSpec:
+        spec = mujoco.MjSpec.from_file(str(hand_scene))
+        spec.delete(spec.body("object"))
+        task = mujoco.MjSpec.from_file(str(task_scene))
+        part = task.body(body)
+        if part is None:
+            raise ValueError(f"{task_scene}: no body named {body!r}")
+        spec.worldbody.add_frame().attach_body(part, prefix, "")
+        return spec
+    return build
 
 
 def principal_inertia(inertia: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -42,14 +67,14 @@ def principal_inertia(inertia: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return evals, quat
 
 
-def build_model(scene: str | Path, obj: ObjectAsset, num_slots: int, friction: float = 1.0,
+def build_model(scene: SceneSource, obj: ObjectAsset, num_slots: int, friction: float = 1.0,
                 rgba: tuple[float, float, float, float] = (0.85, 0.25, 0.2, 1.0),
                 options: dict | None = None, numerics: dict | None = None,
                 object_body: str = "object") -> mujoco.MjModel:
     """Compiles the scene with ``obj`` in the object slot.
 
     Args:
-      scene: path of the scene MJCF.
+      scene: path of the scene MJCF, or a builder of its MjSpec (``attach_task``).
       obj: processed object; at most ``num_slots`` hulls.
       num_slots: number of hull geoms in the slot (fixed per env).
       friction: sliding friction of the object (paper: 1).
@@ -58,7 +83,7 @@ def build_model(scene: str | Path, obj: ObjectAsset, num_slots: int, friction: f
     """
     if obj.num_hulls > num_slots:
         raise ValueError(f"object {obj.name!r} has {obj.num_hulls} hulls > {num_slots} slots")
-    spec = mujoco.MjSpec.from_file(str(scene))
+    spec = load_spec(scene)
     body = spec.body(object_body)
     if body is None:
         raise ValueError(f"{scene}: no body named {object_body!r}")
