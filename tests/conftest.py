@@ -37,6 +37,12 @@ def env(objects):
 
 
 @pytest.fixture(scope="session")
+def allegro_env():
+    """Allegro grasp env (paper's Allegro protocol) with two objects, 2 hull slots."""
+    return make_env("allegro_grasp", default_objects(names=TEST_OBJECTS), dict(num_slots=2))
+
+
+@pytest.fixture(scope="session")
 def vstep(env):
     return jax.jit(jax.vmap(env.step))
 

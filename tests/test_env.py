@@ -10,6 +10,7 @@ import pytest
 from conftest import batch
 from interrep_mjx.demos.scripted import (LIFTED_BY, ScriptedGrasp, default_params, held_after_lift,
                                          object_heights, rollout)
+from interrep_mjx.envs import make_env
 from interrep_mjx.platform import cpu_pin_needed
 
 
@@ -145,3 +146,19 @@ def test_geom_pair_cap_saturation_is_reported(env, scripted, vreset, vstep):
     state = vreset(jax.random.split(jax.random.PRNGKey(0), 2), jnp.array([0, 1]))
     state = vstep(state, jnp.zeros((2, env.action_size)))
     assert (np.asarray(state.metrics["geom_pairs_overflow"]) == 0.0).all()
+
+
+def test_contact_point_cap_saturation_is_reported(objects, env, scripted):
+    """With MJX's max_contact_points set, a held object saturates the contact buffer: the env
+    reports contact_overflow (deeper contacts may be dropped); an open hand does not."""
+    capped = make_env("adroit_grasp", objects, dict(num_slots=2, max_contact_points=2))
+    final, traj = scripted
+    w = int(np.argmax(held_after_lift(env, traj)))
+    start = capped.reset(jax.random.PRNGKey(0), jnp.array(0))
+    held = start.replace(data=start.data.replace(qpos=final.data.qpos[w], ctrl=final.data.ctrl[w]))
+    hold = jnp.clip((final.data.ctrl[w] - capped._ctrl_mid) / capped._ctrl_half, -1.0, 1.0)
+    step = jax.jit(capped.step)
+    out = step(held, hold)
+    assert float(out.metrics["contacts_active"]) >= 2 and float(out.metrics["contact_overflow"]) == 1.0
+    free = step(start, jnp.zeros(capped.action_size))
+    assert float(free.metrics["contact_overflow"]) == 0.0

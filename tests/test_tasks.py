@@ -19,11 +19,6 @@ from interrep_mjx.vision.vit import ViT
 
 
 @pytest.fixture(scope="module")
-def allegro():
-    return make_env("allegro_grasp", default_objects(names=("sphere_medium", "box_small")), dict(num_slots=2))
-
-
-@pytest.fixture(scope="module")
 def drawer():
     return make_env("drawer_open")
 
@@ -43,8 +38,8 @@ def _visual_check(env, state):
     assert f.shape == (1, 32) and np.isfinite(np.asarray(f)).all()
 
 
-def test_allegro_scene_protocol_and_physics(allegro):
-    env = allegro
+def test_allegro_scene_protocol_and_physics(allegro_env):
+    env = allegro_env
     assert env.action_size == 22 and env.num_pro == 22 and env.horizon == 60
     assert env.part_names == ("ff", "mf", "rf", "th", "palm")
     mj = env.mj_model
@@ -64,8 +59,8 @@ def test_allegro_scene_protocol_and_physics(allegro):
     _visual_check(env, state)
 
 
-def test_allegro_scripted_grasp_lifts(allegro):
-    env = allegro
+def test_allegro_scripted_grasp_lifts(allegro_env):
+    env = allegro_env
     script = ScriptedGrasp(env)
     ids = jnp.array([0, 0, 1, 1], jnp.int32)
     params = jax.tree.map(lambda x: jnp.repeat(x[None], 4, 0), default_params())
@@ -107,14 +102,14 @@ def test_drawer_handle_is_the_object_and_success_logic(drawer):
 
 
 @pytest.mark.parametrize("flags", [
-    ["--task", "drawer_open", "--hand", "adroit", "--horizon", "30"],
-    ["--hand", "allegro", "--no-demos", "--horizon", "20"],
+    # from scratch (Eq. 10): the hand has to learn to reach the handle; 32 worlds for a clear signal
+    ["--task", "drawer_open", "--hand", "adroit", "--horizon", "25", "--num_envs", "32", "--iters", "10"],
+    ["--hand", "allegro", "--no-demos", "--horizon", "20", "--num_envs", "16", "--iters", "8"],
 ])
 def test_short_cpu_training_improves_return(flags, tmp_path):
     run = tmp_path / "run"
-    train_cli.main(flags + ["--feature", "proprio", "--num_envs", "16", "--iters", "8", "--checkpoint_every", "8",
-                            "--out", str(run)])
+    train_cli.main(flags + ["--feature", "proprio", "--checkpoint_every", "10", "--out", str(run)])
     rows = [json.loads(line) for line in (run / "metrics.jsonl").read_text().splitlines()]
     returns = [r["episode_return"] for r in rows]
-    assert len(returns) == 8
+    assert len(returns) == int(flags[flags.index("--iters") + 1])
     assert np.mean(returns[-2:]) > returns[0], returns
