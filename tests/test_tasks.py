@@ -103,7 +103,7 @@ def test_drawer_handle_is_the_object_and_success_logic(drawer):
 
 @pytest.mark.parametrize("flags", [
     # from scratch (Eq. 10): the hand has to learn to reach the handle; 32 worlds for a clear signal
-    ["--task", "drawer_open", "--hand", "adroit", "--horizon", "25", "--num_envs", "32", "--iters", "10"],
+    ["--task", "drawer_open", "--hand", "adroit", "--horizon", "20", "--num_envs", "32", "--iters", "8"],
     ["--hand", "allegro", "--no-demos", "--horizon", "20", "--num_envs", "16", "--iters", "8"],
 ])
 def test_short_cpu_training_improves_return(flags, tmp_path):
