@@ -3,6 +3,7 @@
 #   bash benchmarks/gpu_session.sh throughput   # physics, renders, encoder, full pipeline, baselines
 #   bash benchmarks/gpu_session.sh physics      # solver settings, object-set size, held-grasp rates
 #   bash benchmarks/gpu_session.sh train        # MAE pretraining, then DAPG + InterRep with those weights
+#     (pretraining compiles for ~1 min: keep T_MAE above 60 x MAE_MIN + 50, or nothing is saved)
 # Needs the carried .whl (mujoco, mujoco-mjx, ...), .cache (processed objects, demos) and .gl (EGL).
 set -u
 job=${1:?usage: gpu_session.sh throughput|physics|train}
@@ -21,8 +22,8 @@ physics)
      --settings "${SETTINGS:-stock_newton20_ls50,newton1_ls4,cg4_ls8}" --grasp-settings default,newton1_ls4 \
      --out "$OUT") 2>&1 | quiet | tee "$OUT/physics.log" ;;
 train)
-  timeout "${T_MAE:-200}" python -m interrep_mjx.vision.pretrain --bf16 --batch 256 --steps 100000 \
-     --max_minutes "${MAE_MIN:-2.5}" --out /tmp/mae 2>&1 | quiet | tee "$OUT/pretrain.log"
+  timeout "${T_MAE:-260}" python -m interrep_mjx.vision.pretrain --bf16 --batch 256 --steps 100000 \
+     --max_minutes "${MAE_MIN:-3.5}" --out /tmp/mae 2>&1 | quiet | tee "$OUT/pretrain.log"
   cp /tmp/mae_loss_curve.json /tmp/mae_loss_curve.png "$OUT/" 2>/dev/null
   enc=/tmp/mae; [ -d /tmp/mae ] || enc=random
   timeout "${T_TRAIN:-330}" python train.py --hand adroit --num_envs "${TRAIN_ENVS:-256}" --iters 1000 \
