@@ -26,8 +26,8 @@ train)
      --max_minutes "${MAE_MIN:-3.5}" --out /tmp/mae 2>&1 | quiet | tee "$OUT/pretrain.log"
   cp /tmp/mae_loss_curve.json /tmp/mae_loss_curve.png "$OUT/" 2>/dev/null
   enc=/tmp/mae; [ -d /tmp/mae ] || enc=random
-  timeout "${T_TRAIN:-330}" python train.py --hand adroit --num_envs "${TRAIN_ENVS:-256}" --iters 1000 \
-     --max_minutes "${TRAIN_MIN:-4.5}" --checkpoint_every 5 --encoder "$enc" --demos .cache/demos_embedded.npz \
+  timeout "${T_TRAIN:-300}" python train.py --hand adroit --num_envs "${TRAIN_ENVS:-256}" --iters 1000 \
+     --max_minutes "${TRAIN_MIN:-4.4}" --checkpoint_every 5 --encoder "$enc" --demos .cache/demos_embedded.npz \
      --out /tmp/run 2>&1 | quiet | tee "$OUT/train.log"
   cp /tmp/run/metrics.jsonl /tmp/run/config.json /tmp/run/curves.png "$OUT/" 2>/dev/null ;;
 *) echo "unknown job $job"; exit 2 ;;
