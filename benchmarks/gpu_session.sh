@@ -27,7 +27,7 @@ train)
   cp /tmp/mae_loss_curve.json /tmp/mae_loss_curve.png "$OUT/" 2>/dev/null
   enc=/tmp/mae; [ -d /tmp/mae ] || enc=random
   timeout "${T_TRAIN:-300}" python train.py --hand adroit --num_envs "${TRAIN_ENVS:-256}" --iters 1000 \
-     --max_minutes "${TRAIN_MIN:-4.4}" --checkpoint_every 5 --encoder "$enc" --demos .cache/demos_embedded.npz \
+     --max_minutes "${TRAIN_MIN:-4.2}" --checkpoint_every 5 --encoder "$enc" --demos .cache/demos_embedded.npz \
      --out /tmp/run 2>&1 | quiet | tee "$OUT/train.log"
   cp /tmp/run/metrics.jsonl /tmp/run/config.json /tmp/run/curves.png "$OUT/" 2>/dev/null ;;
 *) echo "unknown job $job"; exit 2 ;;
