@@ -24,7 +24,7 @@ def build(config: dict, run_dir: Path, log=print, mesh=None):
     from interrep_mjx.assets import closest_shapes, load_objects
     from interrep_mjx.demos.dataset import load_demos, remap_objects, save_demos
     from interrep_mjx.demos.generate import generate_demos
-    from interrep_mjx.envs import default_config as default_env_config, make_env
+    from interrep_mjx.envs import default_config as default_env_config, make_env, uses_object_set
     from interrep_mjx.pipeline import build_observer, demo_inputs
     from interrep_mjx.rl import Observer, default_config, make_train
     from interrep_mjx.vision import make_encoder
@@ -43,7 +43,7 @@ def build(config: dict, run_dir: Path, log=print, mesh=None):
     if config["horizon"]:
         env_cfg.horizon = config["horizon"]
     objects = None
-    if env_name != "drawer_open":
+    if uses_object_set(env_name):
         names = config.get("object_names")
         log("objects: " + (config["objects"] or "embedded procedural set") + (f" ({len(names)} named)" if names else ""))
         objects = load_objects(config["objects"], names)

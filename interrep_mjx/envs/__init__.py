@@ -21,6 +21,11 @@ _REGISTRY: dict[str, tuple[Callable, Callable]] = {
 _OWN_OBJECTS = ("drawer_open", "point_reach")
 
 
+def uses_object_set(name: str) -> bool:
+    """False for envs that bring their own objects (make_env's objects argument is unused)."""
+    return name not in _OWN_OBJECTS
+
+
 def env_names() -> list[str]:
     return sorted(_REGISTRY)
 
@@ -41,10 +46,10 @@ def make_env(name: str, objects: Sequence[ObjectAsset] | None = None,
         cfg = config
     elif config:
         cfg.update(config)
-    if objects is None and name not in _OWN_OBJECTS:
+    if objects is None and uses_object_set(name):
         from interrep_mjx.assets import default_objects
         objects = default_objects()
     return _REGISTRY[name][1](objects, cfg)
 
 
-__all__ = ["HANDS", "MjxEnv", "State", "default_config", "env_names", "make_env"]
+__all__ = ["HANDS", "MjxEnv", "State", "default_config", "env_names", "make_env", "uses_object_set"]

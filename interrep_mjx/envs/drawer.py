@@ -28,7 +28,7 @@ from mujoco import mjx
 from interrep_mjx.assets.pipeline import ObjectAsset, default_config as object_config, process_mesh
 from interrep_mjx.assets.procedural import drawer_handle
 from interrep_mjx.envs.base import State
-from interrep_mjx.envs.hands import HANDS, HandObjectEnv, hand_config
+from interrep_mjx.envs.hands import HandObjectEnv, hand_config, hand_spec
 from interrep_mjx.envs.scene import attach_task, scene_path
 
 PREFIX = "drawer/"
@@ -56,16 +56,14 @@ def handle_asset() -> ObjectAsset:
 
 
 class DrawerEnv(HandObjectEnv):
-    """Open the drawer with any hand of ``HANDS`` (config.hand). Observations: those of
+    """Open the drawer with any hand of ``hands.HANDS`` (config.hand). Observations: those of
     ``HandObjectEnv`` (the object = the handle) plus opening (1,) [m]."""
 
     object_body = PREFIX + "handle"
 
     def __init__(self, config: ml_collections.ConfigDict | None = None):
         cfg = config or default_config()
-        if cfg.hand not in HANDS:
-            raise ValueError(f"unknown hand {cfg.hand!r}; have {sorted(HANDS)}")
-        scene = attach_task(scene_path(HANDS[cfg.hand]["scene"]), scene_path("drawer/drawer.xml"),
+        scene = attach_task(scene_path(hand_spec(cfg.hand)["scene"]), scene_path("drawer/drawer.xml"),
                             "cabinet", PREFIX)
         super().__init__([handle_asset()], cfg, scene)
         mj = self.mj_model

@@ -69,6 +69,13 @@ HANDS = {
 SOLVERS = {"newton": mujoco.mjtSolver.mjSOL_NEWTON, "cg": mujoco.mjtSolver.mjSOL_CG}
 
 
+def hand_spec(name: str) -> dict:
+    """The ``HANDS`` entry of a hand; a clear error for an unknown name."""
+    if name not in HANDS:
+        raise ValueError(f"unknown hand {name!r}; have {sorted(HANDS)}")
+    return HANDS[name]
+
+
 def hand_config() -> ml_collections.ConfigDict:
     """The knobs every hand-object env shares (physics, action mapping, distance shaping)."""
     return ml_collections.ConfigDict(dict(
@@ -110,11 +117,9 @@ class HandObjectEnv(MjxEnv):
     def __init__(self, objects: Sequence[ObjectAsset], config: ml_collections.ConfigDict,
                  scene: SceneSource | None = None):
         self.config = cfg = config
-        if cfg.hand not in HANDS:
-            raise ValueError(f"unknown hand {cfg.hand!r}; have {sorted(HANDS)}")
+        hand = hand_spec(cfg.hand)
         if cfg.solver not in SOLVERS:
             raise ValueError(f"unknown solver {cfg.solver!r}; have {sorted(SOLVERS)}")
-        hand = HANDS[cfg.hand]
         if cfg.object_mass > 0:
             objects = [o.with_mass(cfg.object_mass) for o in objects]
         options = dict(timestep=cfg.timestep, solver=SOLVERS[cfg.solver], iterations=cfg.iterations,
