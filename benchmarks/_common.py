@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import datetime
 import json
+import os
 import platform
 import subprocess
 import time
@@ -21,6 +22,8 @@ def device_info() -> dict:
     info = dict(platform=dev.platform, device=dev.device_kind, num_devices=jax.device_count(),
                 jax=jax.__version__, python=platform.python_version(), host=platform.node(),
                 date=datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"))
+    if os.environ.get("XLA_FLAGS"):
+        info["xla_flags"] = os.environ["XLA_FLAGS"]
     try:
         import mujoco
         info["mujoco"] = mujoco.__version__

@@ -54,21 +54,37 @@ def pipeline_rate(env, encoder, num_envs: int, feature: str = "interrep") -> dic
     first, best = _common.time_fn(lambda r: update(r)[1], runner, repeats=1)
     steps = num_envs * env.horizon
     return dict(feature=feature, num_envs=num_envs, horizon=env.horizon, compile_s=first - best,
-                seconds_per_iteration=best, env_steps_per_s=steps / best, renders_per_s=steps / 5 / best)
+                seconds_per_iteration=best, env_steps_per_s=steps / best, renders_per_s=steps / 5 / best,
+                # the 14.4 M env steps in iterations of num_envs trajectories
+                protocol_minutes_same_env_steps=PROTOCOL_ENV_STEPS / (steps / best) / 60,
+                # the paper's 900 iterations, each num_envs (paper: 80) trajectories
+                protocol_minutes_900_iterations=900 * best / 60)
 
 
-def stage_split(res: dict, pipe: dict) -> dict:
-    """Seconds per pipeline iteration by stage, from the stage benchmarks at the same batch."""
+def render_rate(env, ren, n: int, size: int) -> dict:
+    """Renders/s at batch n, on reset worlds (hand at its start pose above the object)."""
+    states = jax.jit(jax.vmap(env.reset))(jax.random.split(jax.random.PRNGKey(0), n))
+    first, best = _common.time_fn(jax.jit(jax.vmap(ren.render_data)), states.data, states.info["object_id"])
+    return dict(batch=n, size=size, window=ren.window, compile_s=first - best, images_per_s=n / best)
+
+
+def encoder_rate(encoder, n: int, size: int) -> dict:
+    x = jax.random.uniform(jax.random.PRNGKey(0), (n, size, size, 3))
+    first, best = _common.time_fn(jax.jit(encoder.module.apply), encoder.variables, x)
+    return dict(batch=n, dtype=jnp.dtype(encoder.module.dtype).name, compile_s=first - best, images_per_s=n / best)
+
+
+def stage_split(physics: dict, render: dict, encoder: dict, pipe: dict) -> dict:
+    """Seconds per pipeline iteration by stage: physics, rendering and encoder timed alone at the
+    pipeline's batch and scaled to one iteration's calls; the rest (features, policy, GAE,
+    NPG update) is what the pipeline takes beyond them."""
     n, steps = pipe["num_envs"], pipe["num_envs"] * pipe["horizon"]
-    phys = [r for r in res["physics"] if r["batch"] == n]
-    if not phys or res["render"]["batch"] != n or res["encoder"]["batch"] != n:
-        return dict(note=f"no stage benchmark at batch {n}")
-    s = dict(physics=steps / phys[0]["env_steps_per_s"], render=steps / 5 / res["render"]["images_per_s"],
-             encoder=steps / 5 / res["encoder"]["images_per_s"])
-    s["features_policy_update"] = max(pipe["seconds_per_iteration"] - sum(s.values()), 0.0)
+    s = dict(physics=steps / physics["env_steps_per_s"], render=steps / 5 / render["images_per_s"],
+             encoder=steps / 5 / encoder["images_per_s"])
     total = pipe["seconds_per_iteration"]
-    return dict(num_envs=n, seconds=s, fraction={k: v / total for k, v in s.items()},
-                dominant=max(s, key=s.get))
+    s["features_policy_update"] = max(total - sum(s.values()), 0.0)
+    return dict(num_envs=n, seconds_per_iteration=total, seconds=s,
+                fraction={k: v / total for k, v in s.items()}, dominant=max(s, key=s.get))
 
 
 def original_pipeline_rate(env, encoder_b1, steps: int = 50) -> dict:
@@ -135,32 +151,26 @@ def main():
     env = make_env("adroit_grasp", default_objects(), dict(horizon=args.horizon))
     res = dict(device=info, image=args.image, horizon=args.horizon, objects=list(env.bank.names))
     save = lambda: _common.write_json(f"throughput_{_common.tag(info)}.json", res, args.out)
-    res["physics"] = [env_rate(env, int(b), 20) for b in args.batches.split(",")]
-    print(res["physics"])
-    save()
-    ren = Renderer.for_env(env, args.image, args.image)
     pipe_envs = [int(v) for v in args.pipeline_envs.split(",")]
-    b = max(pipe_envs)  # render / encoder at the pipeline's batch, so that stages add up
-    states = posed_states(env, b)
-    first, best = _common.time_fn(jax.jit(jax.vmap(ren.render_data)), states.data, states.info["object_id"])
-    res["render"] = dict(batch=b, size=args.image, window=ren.window, compile_s=first - best,
-                         images_per_s=b / best)
-    print(res["render"])
+    batches = sorted({int(b) for b in args.batches.split(",")} | set(pipe_envs))
+    res["physics"] = []
+    for b in batches:
+        res["physics"].append(env_rate(env, b, 20))
+        print(res["physics"][-1])
+        save()
+    ren = Renderer.for_env(env, args.image, args.image)
     enc_kw = dict(dtype=jnp.bfloat16, attention="cudnn") if gpu else {}
     encoder = make_encoder("vit_s16", None, image_size=args.image, **enc_kw)
-    x = jax.random.uniform(jax.random.PRNGKey(0), (b, args.image, args.image, 3))
-    first, best = _common.time_fn(jax.jit(encoder.module.apply), encoder.variables, x)
-    res["encoder"] = dict(batch=x.shape[0], dtype="bf16" if gpu else "fp32", compile_s=first - best,
-                          images_per_s=x.shape[0] / best)
-    print(res["encoder"])
-    save()
-    res["pipeline"] = []
-    for n in pipe_envs:
+    res["pipeline"], res["render"], res["encoder"], res["stages"] = [], [], [], []
+    for n in pipe_envs:  # every stage at the pipeline's own batch, so that the stages add up
+        res["render"].append(render_rate(env, ren, n, args.image))
+        res["encoder"].append(encoder_rate(encoder, n, args.image))
         res["pipeline"].append(pipeline_rate(env, encoder, n))
-        print(res["pipeline"][-1])
+        phys = next(r for r in res["physics"] if r["batch"] == n)
+        res["stages"].append(stage_split(phys, res["render"][-1], res["encoder"][-1], res["pipeline"][-1]))
+        for k in ("render", "encoder", "pipeline", "stages"):
+            print(k, res[k][-1])
         save()
-    res["stages"] = [stage_split(res, r) for r in res["pipeline"]]
-    print(res["stages"])
     best_rate = max(r["env_steps_per_s"] for r in res["pipeline"])
     res["protocol_minutes_estimate"] = PROTOCOL_ENV_STEPS / best_rate / 60
     res["baseline_original"] = original_pipeline_rate(env, make_encoder("vit_s16", None, image_size=args.image))

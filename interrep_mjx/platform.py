@@ -10,7 +10,9 @@ This module is imported first by ``interrep_mjx/__init__.py``, so every entry
 point (train.py, eval.py, tests, benchmarks, ``import interrep_mjx``) gets the
 pin exactly once, from this one place. It pins only when no GPU will be used:
 ``JAX_PLATFORMS`` says cpu, or no NVIDIA device node exists. Set
-``INTERREP_MJX_NO_PIN=1`` to opt out.
+``INTERREP_MJX_NO_PIN=1`` to opt out, and ``INTERREP_MJX_PIN_CORE=i`` to take the i-th allowed
+core (modulo their number; default the first), so that parallel processes (pytest-xdist
+workers) each get a core of their own.
 """
 
 from __future__ import annotations
@@ -41,7 +43,7 @@ def pin_cpu_if_needed() -> bool:
     if not cpu_pin_needed() or not hasattr(os, "sched_setaffinity"):
         return False
     cores = sorted(os.sched_getaffinity(0))
-    os.sched_setaffinity(0, {cores[0]})
+    os.sched_setaffinity(0, {cores[int(os.environ.get("INTERREP_MJX_PIN_CORE", "0")) % len(cores)]})
     if "jax" in sys.modules:
         xb = getattr(sys.modules.get("jax._src.xla_bridge"), "_backends", None)
         if xb:

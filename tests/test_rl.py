@@ -92,12 +92,19 @@ def test_training_improves_return(point, algo):
         assert (np.abs(kl[5:] / cfg.npg_delta - 1) < 0.5).mean() > 0.9, kl
 
 
-def test_dapg_without_demos_runs(point):
+@pytest.mark.parametrize("algo", ["dapg", "ppo"])
+def test_from_scratch_runs_with_uneven_minibatches(point, algo):
+    """No demos, and 3 worlds x horizon samples that 8 (value fit) and 4 (PPO) do not divide."""
     env, obs = point
     cfg = default_config()
-    cfg.update(algo="dapg", use_demos=False, num_envs=32, num_iters=3, hidden=(16,))
+    cfg.update(algo=algo, use_demos=False, num_envs=3, num_iters=3, hidden=(16,))
+    assert (3 * env.horizon) % cfg.vf_minibatches and (3 * env.horizon) % cfg.ppo_minibatches
     _, m = jax.jit(make_train(cfg, env, obs).train)(jax.random.PRNGKey(1))
     assert np.isfinite(np.asarray(m["episode_return"])).all()
+    assert np.asarray(m["nan_skipped"]).sum() == 0
+
+def test_dapg_with_demos_needs_them(point):
+    env, obs = point
     with pytest.raises(ValueError, match="demonstrations"):
         make_train(default_config(), env, obs, None)
 

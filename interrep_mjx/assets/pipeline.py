@@ -25,6 +25,8 @@ import ml_collections
 import numpy as np
 import trimesh
 
+from interrep_mjx.files import atomic_savez
+
 PIPELINE_VERSION = 2
 MESH_SUFFIXES = (".obj", ".stl", ".ply", ".off", ".glb")
 _log = logging.getLogger(__name__)
@@ -213,10 +215,8 @@ def process_mesh(mesh: trimesh.Trimesh, name: str, cfg: ml_collections.ConfigDic
 def _save_cached(path: Path, a: ObjectAsset) -> None:
     arrays = {f"v{i}": v for i, v in enumerate(a.hull_vertices)}
     arrays.update({f"f{i}": f for i, f in enumerate(a.hull_faces)})
-    tmp = path.with_suffix(".tmp.npz")
-    np.savez(tmp, com=a.com, inertia=a.inertia, mass=a.mass, scale=a.scale, extent=a.extent,
-             n=a.num_hulls, **arrays)
-    os.replace(tmp, path)  # atomic: an interrupted run never leaves a half-written entry
+    atomic_savez(path, com=a.com, inertia=a.inertia, mass=a.mass, scale=a.scale, extent=a.extent,
+                 n=a.num_hulls, **arrays)
 
 
 def _load_cached(path: Path, name: str, source: str) -> ObjectAsset:

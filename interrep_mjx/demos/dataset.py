@@ -19,6 +19,8 @@ from pathlib import Path
 
 import numpy as np
 
+from interrep_mjx.files import atomic_savez
+
 DATASET_VERSION = 1
 
 
@@ -45,15 +47,11 @@ class DemoSet:
 
 
 def save_demos(path: str | os.PathLike, demos: DemoSet) -> Path:
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".tmp.npz")
-    np.savez_compressed(tmp, version=DATASET_VERSION, object_names=np.array(demos.object_names),
-                        object_id=demos.object_id.astype(np.int32), qpos=demos.qpos.astype(np.float32),
-                        f_pro=demos.f_pro.astype(np.float32), action=demos.action.astype(np.float32),
-                        success=demos.success.astype(bool), meta=json.dumps(demos.meta))
-    os.replace(tmp, path)
-    return path
+    return atomic_savez(path, compressed=True, version=DATASET_VERSION,
+                        object_names=np.array(demos.object_names), object_id=demos.object_id.astype(np.int32),
+                        qpos=demos.qpos.astype(np.float32), f_pro=demos.f_pro.astype(np.float32),
+                        action=demos.action.astype(np.float32), success=demos.success.astype(bool),
+                        meta=json.dumps(demos.meta))
 
 
 def load_demos(path: str | os.PathLike) -> DemoSet:

@@ -102,6 +102,14 @@ def _select(ok, new, old):
     return jax.tree.map(lambda n, o: jnp.where(ok, n, o), new, old)
 
 
+def _minibatch_indices(key: jax.Array, rows: int, num: int) -> jax.Array:
+    """(num, rows // num) shuffled row indices; the rows // num * num left over this epoch are
+    dropped (a different random few each epoch)."""
+    if rows < num:
+        raise ValueError(f"{rows} samples cannot fill {num} minibatches")
+    return jax.random.permutation(key, rows)[: rows // num * num].reshape(num, -1)
+
+
 def _finite(tree) -> jax.Array:
     return jnp.all(jnp.stack([jnp.isfinite(x).all() for x in jax.tree.leaves(tree)]))
 
@@ -141,7 +149,7 @@ def make_train(config: ml_collections.ConfigDict, env, observer: Observer, demos
 
         def epoch(carry, k):
             v, st = carry
-            perm = jax.random.permutation(k, feat.shape[0]).reshape(cfg.vf_minibatches, -1)
+            perm = _minibatch_indices(k, feat.shape[0], cfg.vf_minibatches)
 
             def mb(carry, idx):
                 v, st = carry
@@ -224,7 +232,7 @@ def make_train(config: ml_collections.ConfigDict, env, observer: Observer, demos
 
         def epoch(carry, k):
             p, st = carry
-            perm = jax.random.permutation(k, pro.shape[0]).reshape(cfg.ppo_minibatches, -1)
+            perm = _minibatch_indices(k, pro.shape[0], cfg.ppo_minibatches)
 
             def mb(carry, idx):
                 p, st = carry
