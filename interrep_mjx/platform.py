@@ -42,7 +42,11 @@ def pin_cpu_if_needed() -> bool:
     """
     if not cpu_pin_needed() or not hasattr(os, "sched_setaffinity"):
         return False
-    cores = sorted(os.sched_getaffinity(0))
+    # the cores this process tree may use, kept from before the first pin: a child of a pinned
+    # process (a pytest-xdist worker) inherits the one-core mask but may take another core
+    allowed = os.environ.get("INTERREP_MJX_ALLOWED_CORES")
+    cores = [int(c) for c in allowed.split(",")] if allowed else sorted(os.sched_getaffinity(0))
+    os.environ["INTERREP_MJX_ALLOWED_CORES"] = ",".join(map(str, cores))
     os.sched_setaffinity(0, {cores[int(os.environ.get("INTERREP_MJX_PIN_CORE", "0")) % len(cores)]})
     if "jax" in sys.modules:
         xb = getattr(sys.modules.get("jax._src.xla_bridge"), "_backends", None)

@@ -9,7 +9,8 @@ os.environ.setdefault("JAX_DEFAULT_MATMUL_PRECISION", "highest")
 os.environ.setdefault("XLA_FLAGS", "--xla_backend_optimization_level=0")
 os.environ.setdefault("MUJOCO_GL", "osmesa")
 # pytest-xdist worker gwN pins itself to the N-th core (each process runs on one core)
-os.environ.setdefault("INTERREP_MJX_PIN_CORE", os.environ.get("PYTEST_XDIST_WORKER", "gw0")[2:])
+if "PYTEST_XDIST_WORKER" in os.environ:
+    os.environ["INTERREP_MJX_PIN_CORE"] = os.environ["PYTEST_XDIST_WORKER"][2:]
 
 import interrep_mjx  # noqa: E402,F401  (the pin happens here)
 import jax  # noqa: E402
