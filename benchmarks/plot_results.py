@@ -18,16 +18,21 @@ DOCS = Path(__file__).resolve().parents[1] / "docs"
 
 
 def main() -> None:
-    fig, axes = plt.subplots(1, 3, figsize=(13, 3.8))
+    fig, axes = plt.subplots(1, 4, figsize=(17, 3.8))
     phys = json.loads((RESULTS / "physics_h200.json").read_text())
     rows = phys["sweeps"]["batch_default_solver"]
     axes[0].plot([r["batch"] for r in rows], [r["env_steps_per_s"] for r in rows], "o-",
                  label="MJX, 8 slots x 32 vertices (first model)")
     thr = json.loads((RESULTS / "throughput_h200.json").read_text())
-    for r in thr["physics"]:
-        axes[0].plot([r["batch"]], [r["env_steps_per_s"]], "s", ms=9, label="MJX, 4 x 16 + max_geom_pairs 4")
+    pipe = json.loads((RESULTS / "throughput_h200_pipeline256.json").read_text())
+    rows = sorted(thr["physics"] + pipe["physics"], key=lambda r: r["batch"])
+    axes[0].plot([r["batch"] for r in rows], [r["env_steps_per_s"] for r in rows], "s-", ms=8,
+                 label="MJX, 4 x 16 + max_geom_pairs 4 (current)")
     cpu = phys["cpu_mujoco_sequential"]["env_steps_per_s"]
     axes[0].axhline(cpu, color="gray", ls="--", label="C MuJoCo, 1 core")
+    roll = pipe["baseline_cpu_rollout"]
+    axes[0].axhline(roll["env_steps_per_s"], color="black", ls=":",
+                    label=f"mujoco.rollout, {roll['threads']} CPU threads")
     axes[0].set(xscale="log", yscale="log", xlabel="worlds", ylabel="env steps / s (5 physics steps)",
                 title="physics (H200)")
     axes[0].legend(fontsize=7)
@@ -47,6 +52,15 @@ def main() -> None:
         axes[2].plot([r["batch"] for r in rr], [r["images_per_s"] for r in rr], "o-", label=v)
     axes[2].set(xscale="log", yscale="log", xlabel="batch", ylabel="forwards / s", title="encoders (H200)")
     axes[2].legend(fontsize=7)
+    st = pipe["stages"][0]
+    bottom = 0.0
+    for stage, sec in st["seconds"].items():
+        axes[3].bar([0], [sec], bottom=bottom, label=f"{stage} {100 * st['fraction'][stage]:.0f} %")
+        bottom += sec
+    axes[3].set(xticks=[0], xticklabels=[f"{st['num_envs']} worlds x {pipe['horizon']} steps"],
+                ylabel="seconds per training iteration",
+                title=f"pipeline (H200): {pipe['pipeline'][0]['env_steps_per_s'] / 1e3:.1f} K env steps/s")
+    axes[3].legend(fontsize=7)
     fig.tight_layout()
     DOCS.mkdir(exist_ok=True)
     out = DOCS / "throughput_h200.png"

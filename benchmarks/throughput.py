@@ -37,7 +37,6 @@ from interrep_mjx.rl import Normalizer, default_config, make_train
 from interrep_mjx.rl.networks import init_params
 from interrep_mjx.vision import make_encoder
 from physics import SETTINGS, env_rate
-from render import posed_states
 
 PROTOCOL_ENV_STEPS = 900 * 80 * 200
 
