@@ -18,17 +18,20 @@ from interrep_mjx.render.renderer import HAND, OBJECT
 from interrep_mjx.vision.vit import ViT
 
 
-@pytest.fixture(scope="module")
-def drawer():
-    return make_env("drawer_open")
+@pytest.fixture(scope="module", params=["adroit", "allegro"])
+def drawer(request):
+    """The drawer task with each hand (the cabinet is attached to that hand's scene)."""
+    return make_env("drawer_open", None, dict(hand=request.param))
 
 
 def _visual_check(env, state):
-    """Renders one world at 64 px: hand and object pixels present, InterRep finite."""
+    """Renders one world at 64 px: hand and object pixels present, InterRep finite. (The
+    Allegro fingertips hide most of the drawer handle at the start pose: 5 of its pixels
+    show at 64 px, 40 at 128 px.)"""
     renderer = Renderer.for_env(env, 64, 64)
     _, depth, _, label = jax.jit(renderer.render_data)(state.data, state.info["object_id"])
     label = np.asarray(label)
-    assert (label == HAND).sum() > 20 and (label == OBJECT).sum() > 5
+    assert (label == HAND).sum() > 20 and (label == OBJECT).sum() >= 3
     assert np.isfinite(np.asarray(depth)).all()
     vit = ViT(img_size=64, dim=32, depth=1, heads=2)
     variables = vit.init(jax.random.PRNGKey(0), jnp.zeros((1, 64, 64, 3)))
@@ -87,8 +90,13 @@ def test_drawer_handle_is_the_object_and_success_logic(drawer):
     state = jax.tree.map(lambda x: x[0], states)
     assert float(state.obs["opening"][0]) == 0.0
     _visual_check(env, state)
-    # a pulled drawer moves the handle along -y; held open, the episode succeeds
+    # a still hand leaves the drawer shut; a pulled drawer moves the handle along -y; held
+    # open, the episode succeeds
     step = jax.jit(env.step)
+    still = state
+    for _ in range(env.config.success_steps):
+        still = step(still, jnp.zeros(env.action_size))
+    assert abs(float(still.obs["opening"][0])) < 1e-3 and float(still.metrics["success"]) == 0.0
     slide = env._slide
     pulled = state.replace(data=state.data.replace(qvel=state.data.qvel.at[slide].set(-1.0)))
     pulled = step(pulled, jnp.zeros(env.action_size))
