@@ -142,6 +142,7 @@ def main():
     p.add_argument("--pipeline-envs", default="256,1024")
     p.add_argument("--image", type=int, default=224)
     p.add_argument("--horizon", type=int, default=200)
+    p.add_argument("--no-baselines", action="store_true", help="stages and pipeline only (A/B runs)")
     p.add_argument("--out", default=None)
     args = p.parse_args()
     info = _common.device_info()
@@ -172,6 +173,9 @@ def main():
         save()
     best_rate = max(r["env_steps_per_s"] for r in res["pipeline"])
     res["protocol_minutes_estimate"] = PROTOCOL_ENV_STEPS / best_rate / 60
+    if args.no_baselines:
+        save()
+        return
     res["baseline_original"] = original_pipeline_rate(env, make_encoder("vit_s16", None, image_size=args.image))
     res["baseline_cpu_rollout"] = cpu_rollout_rate(env)
     save()
