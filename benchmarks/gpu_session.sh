@@ -28,6 +28,11 @@ mae() {
      --max_minutes "${MAE_MIN:-3.5}" --out /tmp/mae 2>&1 | quiet | tee "$OUT/pretrain.log"
   cp /tmp/mae_loss_curve.json /tmp/mae_loss_curve.png "$OUT/" 2>/dev/null
 }
+adroit_train() {  # adroit_train ENCODER ITERS MINUTES TIMEOUT [more train.py flags]: DAPG + InterRep, 256 worlds
+  timeout "$4" python train.py --hand adroit --num_envs "${TRAIN_ENVS:-256}" --iters "$2" --max_minutes "$3" \
+     --checkpoint_every 5 --encoder "$1" --demos .cache/demos_embedded.npz --out /tmp/run "${@:5}" 2>&1 | quiet \
+     | tee "$OUT/train.log"
+}
 case $job in
 throughput)
   (cd benchmarks && timeout "${T:-540}" python throughput.py --batches "${BATCHES:-8192}" \
@@ -47,9 +52,7 @@ mae) mae ;;
 train)
   mae
   enc=/tmp/mae; [ -d /tmp/mae ] || enc=random
-  timeout "${T_TRAIN:-300}" python train.py --hand adroit --num_envs "${TRAIN_ENVS:-256}" --iters 1000 \
-     --max_minutes "${TRAIN_MIN:-4.2}" --checkpoint_every 5 --encoder "$enc" --demos .cache/demos_embedded.npz \
-     --out /tmp/run 2>&1 | quiet | tee "$OUT/train.log"
+  adroit_train "$enc" 1000 "${TRAIN_MIN:-4.2}" "${T_TRAIN:-300}"
   cp /tmp/run/metrics.jsonl /tmp/run/config.json /tmp/run/curves.png "$OUT/" 2>/dev/null ;;
 compare)
   mkdir -p /tmp/runs
@@ -72,11 +75,10 @@ protocol)
   mkdir -p /tmp/run /tmp/jaxcache
   [ -f .gpu_run/run.tar.gz ] && tar xzf .gpu_run/run.tar.gz -C /tmp/run
   [ -f .gpu_run/jaxcache.tar.gz ] && tar xzf .gpu_run/jaxcache.tar.gz -C /tmp/jaxcache
-  resume=""; [ -d /tmp/run/checkpoints ] && resume=--resume
-  INTERREP_MJX_JAX_CACHE=/tmp/jaxcache timeout "${T_TRAIN:-560}" python train.py --hand adroit \
-     --num_envs "${TRAIN_ENVS:-256}" --iters "${ITERS:-282}" --max_minutes "${TRAIN_MIN:-7.8}" --checkpoint_every 5 \
-     --encoder "${ENCODER:-random}" --demos .cache/demos_embedded.npz --out /tmp/run $resume 2>&1 | quiet \
-     | tee "$OUT/train.log"
+  resume=(); [ -d /tmp/run/checkpoints ] && resume=(--resume)
+  export INTERREP_MJX_JAX_CACHE=/tmp/jaxcache
+  adroit_train "${ENCODER:-random}" "${ITERS:-282}" "${TRAIN_MIN:-7.8}" \
+     "${T_TRAIN:-560}" "${resume[@]}"
   tar czf "$OUT/run.tar.gz" -C /tmp/run .
   tar czf "$OUT/jaxcache.tar.gz" -C /tmp/jaxcache . ;;
 *) echo "unknown job $job"; exit 2 ;;
