@@ -103,6 +103,7 @@ def test_from_scratch_runs_with_uneven_minibatches(point, algo):
     assert np.isfinite(np.asarray(m["episode_return"])).all()
     assert np.asarray(m["nan_skipped"]).sum() == 0
 
+
 def test_dapg_with_demos_needs_them(point):
     env, obs = point
     with pytest.raises(ValueError, match="demonstrations"):

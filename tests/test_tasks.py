@@ -25,16 +25,17 @@ def drawer(request):
 
 
 def _visual_check(env, state):
-    """Renders one world at 64 px: hand and object pixels present, InterRep finite. (The
-    Allegro fingertips hide most of the drawer handle at the start pose: 5 of its pixels
-    show at 64 px, 40 at 128 px.)"""
-    renderer = Renderer.for_env(env, 64, 64)
+    """Renders one world at 96 px: hand and object pixels present, InterRep finite. (96, not
+    64: at the Allegro start pose its fingertips hide most of the drawer handle, of which only
+    5 pixels show at 64 px.)"""
+    size = 96
+    renderer = Renderer.for_env(env, size, size)
     _, depth, _, label = jax.jit(renderer.render_data)(state.data, state.info["object_id"])
     label = np.asarray(label)
-    assert (label == HAND).sum() > 20 and (label == OBJECT).sum() >= 3
+    assert (label == HAND).sum() > 20 and (label == OBJECT).sum() > 5
     assert np.isfinite(np.asarray(depth)).all()
-    vit = ViT(img_size=64, dim=32, depth=1, heads=2)
-    variables = vit.init(jax.random.PRNGKey(0), jnp.zeros((1, 64, 64, 3)))
+    vit = ViT(img_size=size, dim=32, depth=1, heads=2)
+    variables = vit.init(jax.random.PRNGKey(0), jnp.zeros((1, size, size, 3)))
     feature = make_visual_pipeline("interrep", renderer, vit.apply, m=8, n=16)
     batched = jax.tree.map(lambda x: x[None], state.data)
     f = jax.jit(feature)(batched, state.info["object_id"][None], jax.random.PRNGKey(0), variables)

@@ -103,8 +103,8 @@ def _select(ok, new, old):
 
 
 def _minibatch_indices(key: jax.Array, rows: int, num: int) -> jax.Array:
-    """(num, rows // num) shuffled row indices; the rows // num * num left over this epoch are
-    dropped (a different random few each epoch)."""
+    """(num, rows // num) shuffled row indices. The rows % num samples that do not fill a
+    minibatch are left out of this epoch (a different random few each epoch)."""
     if rows < num:
         raise ValueError(f"{rows} samples cannot fill {num} minibatches")
     return jax.random.permutation(key, rows)[: rows // num * num].reshape(num, -1)
