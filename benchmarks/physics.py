@@ -29,6 +29,8 @@ SETTINGS = {
     "default": dict(solver="newton", iterations=4, ls_iterations=8),
     "stock_newton20_ls50": dict(solver="newton", iterations=20, ls_iterations=50),
     "newton3_ls8": dict(solver="newton", iterations=3, ls_iterations=8),
+    "newton4_ls4": dict(solver="newton", iterations=4, ls_iterations=4),
+    "newton3_ls4": dict(solver="newton", iterations=3, ls_iterations=4),
     "newton2_ls4": dict(solver="newton", iterations=2, ls_iterations=4),
     "newton1_ls4": dict(solver="newton", iterations=1, ls_iterations=4),
     "cg4_ls8": dict(solver="cg", iterations=4, ls_iterations=8),
@@ -36,7 +38,9 @@ SETTINGS = {
 }
 
 
-def env_rate(env, batch: int, steps: int) -> dict:
+def random_rollout(env, batch: int, steps: int):
+    """(jitted run(states) -> states, initial states): `steps` env steps of `batch` worlds under
+    uniform random actions in [-1, 1], one lax.scan of vmap(env.step)."""
     rng = jax.random.split(jax.random.PRNGKey(0), batch)
     state = jax.jit(jax.vmap(env.reset))(rng)
 
@@ -48,6 +52,11 @@ def env_rate(env, batch: int, steps: int) -> dict:
         s, _ = jax.lax.scan(body, s, jax.random.split(jax.random.PRNGKey(1), steps))
         return s
 
+    return run, state
+
+
+def env_rate(env, batch: int, steps: int) -> dict:
+    run, state = random_rollout(env, batch, steps)
     first, best = _common.time_fn(run, state)
     rate = batch * steps / best
     return dict(batch=batch, steps=steps, compile_s=first - best, seconds=best, env_steps_per_s=rate,

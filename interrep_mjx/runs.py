@@ -96,12 +96,13 @@ def init_runners(fns, observer, env, demos, aux, seeds, bc_epochs, bc_lr, log=pr
         bc = jnp.zeros(max(bc_epochs, 1))
         if demos is not None:
             norm = Normalizer.fit(demos.pro, demos.vis)
+        if demos is not None and bc_epochs > 0:
             params, bc = behaviour_clone(fns.nets, params, norm, demos, jax.random.fold_in(key, 1), bc_epochs,
                                          64, bc_lr)
         return fns.init(jax.random.fold_in(key, 2), params, norm, None), bc
 
     runners, bc = jax.jit(jax.vmap(one))(jnp.asarray(seeds))
-    if demos is not None:
+    if demos is not None and bc_epochs > 0:
         log(f"BC: loss {float(bc[:, 0].mean()):.4f} -> {float(bc[:, -1].mean()):.4f} over {bc.shape[1]} epochs")
     return runners
 

@@ -133,8 +133,8 @@ def main(argv=None) -> int:
         log(f"data parallel over {n_dev} devices ({args.num_envs // n_dev} worlds each)")
     env, observer, fns, demos, aux, encoder, train_cfg = build(config, run_dir, log, mesh)
     seeds = args.seed_list
-    runners = init_runners(fns, observer, env, demos, aux, seeds, args.bc_epochs if demos is not None else 0,
-                           args.bc_lr, log)
+    bc_epochs = 0 if args.resume or demos is None else args.bc_epochs  # a resume restores the BC'd policy
+    runners = init_runners(fns, observer, env, demos, aux, seeds, bc_epochs, args.bc_lr, log)
     start = 0
     if args.resume:
         start, runners = ck.restore_state(run_dir, runners)

@@ -140,7 +140,7 @@ def plot_curves(run_dir: Path, runs: dict[str, list[dict]] | None = None, out: P
             ax.plot(it, per.mean(1), label=label)
             if per.shape[1] > 1:
                 ax.fill_between(it, per.min(1), per.max(1), alpha=0.2)
-    axes[0].set(xlabel="iteration", ylabel="success rate (%)")
+    axes[0].set(xlabel="iteration", ylabel="success rate (%)", ylim=(0, None))
     axes[1].set(xlabel="iteration", ylabel="episode return")
     axes[0].legend(fontsize=8)
     fig.tight_layout()

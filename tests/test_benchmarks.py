@@ -1,0 +1,46 @@
+"""The benchmark scripts' own arithmetic: the physics profile's trace reading and latency fit."""
+
+import sys
+from pathlib import Path
+
+import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+import profile_physics as pp  # noqa: E402
+
+
+def _trace():
+    meta = lambda kind, pid, name, tid=0: dict(ph="M", name=kind, pid=pid, tid=tid, args=dict(name=name))
+    kernel = lambda name, ts, dur, tid=7, pid=1: dict(ph="X", name=name, pid=pid, tid=tid, ts=ts, dur=dur)
+    return {"traceEvents": [
+        meta("process_name", 1, "/device:GPU:0"), meta("process_name", 2, "/host:CPU"),
+        meta("thread_name", 1, "Stream #7(Compute)", 7), meta("thread_name", 1, "XLA Ops", 100),
+        kernel("fusion_1", 0, 5), kernel("fusion_2", 3, 5),  # overlapping: busy 0..8
+        kernel("fusion_1", 20, 20),                          # busy 20..40, idle gap 8..20
+        kernel("MemcpyDtoH", 45, 2),
+        kernel("fusion_1", 0, 40, tid=100),                  # derived line: not a kernel
+        kernel("host_op", 0, 40, tid=1, pid=2),              # host thread: not a kernel
+    ]}
+
+
+def test_trace_summary_counts_stream_kernels_busy_time_and_copies():
+    s = pp.trace_summary(_trace(), wall_s=1.0, env_steps=2)
+    assert s["device_kernels"] == 3 and s["kernels_per_env_step"] == 1.5
+    assert s["device_busy_s"] == pytest.approx(28e-6)
+    assert s["device_span_s"] == pytest.approx(40e-6)
+    assert s["busy_fraction_of_span"] == pytest.approx(0.7)
+    assert s["copies"] == 1 and s["copy_kinds"] == {"MemcpyDtoH": 1}
+    assert [k["name"] for k in s["top_kernels"]] == ["fusion_1", "fusion_2"]
+    assert s["top_kernels"][0]["total_ms"] == pytest.approx(0.025)
+
+
+def test_trace_without_device_tracks_says_so():
+    trace = {"traceEvents": [e for e in _trace()["traceEvents"] if e["pid"] == 2]}
+    s = pp.trace_summary(trace, wall_s=1.0, env_steps=2)
+    assert s["device_kernels"] == 0 and "CPU run" in s["note"]
+
+
+def test_latency_fit_recovers_fixed_and_per_world_cost():
+    rows = [dict(batch=b, steps=10, seconds=10 * (0.004 + 3e-6 * b)) for b in (64, 256, 1024)]
+    fit = pp.latency_fit(rows)
+    assert fit["fixed_ms"] == pytest.approx(4.0) and fit["per_world_us"] == pytest.approx(3.0)
