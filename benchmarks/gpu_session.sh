@@ -3,7 +3,10 @@
 # to $OUT), e.g. `bash benchmarks/gpu_session.sh encoder profile`:
 #   bash benchmarks/gpu_session.sh throughput   # physics, renders, encoder, full pipeline, baselines
 #   bash benchmarks/gpu_session.sh flags        # before/after of an XLA flag set (VARIANT_FLAGS, default: CUDA
-#     graphs for while loops) on the 256-world pipeline and its stages, both on this one machine
+#     graphs for while loops) on the 256-world pipeline and its stages, both on this one machine;
+#     outputs in $OUT/a (default) and $OUT/b (variant)
+#   bash benchmarks/gpu_session.sh solver       # the same A/B for a solver setting (VARIANT_SETTING, a name in
+#     benchmarks/physics.py SETTINGS; default newton4_ls4) against the default; outputs in $OUT/a, $OUT/b
 #   bash benchmarks/gpu_session.sh encoder      # ViT-S/16 fp32 / bf16 / bf16+cuDNN, ResNet-50, InterRep step,
 #     batch 64..4096
 #   bash benchmarks/gpu_session.sh profile      # physics latency vs batch, and a kernel-level trace of the
@@ -21,7 +24,7 @@
 #     cache, > 16 MiB, cannot come back: each chunk compiles for ~80 s)
 # Needs the carried .whl (mujoco, mujoco-mjx, ...), .cache (processed objects, demos) and .gl (EGL).
 set -u
-jobs="throughput flags encoder profile physics mae train compare protocol"
+jobs="throughput flags solver encoder profile physics mae train compare protocol"
 [ $# -ge 1 ] || { echo "usage: gpu_session.sh JOB... (JOB: $jobs)"; exit 2; }
 for job in "$@"; do  # check every name before spending device time on any
   [[ " $jobs " == *" $job "* ]] || { echo "unknown job $job (jobs: $jobs)"; exit 2; }
@@ -37,6 +40,14 @@ mae() {
      --max_minutes "${MAE_MIN:-3.5}" --out /tmp/mae 2>&1 | quiet | tee "$OUT/pretrain.log"
   cp /tmp/mae_loss_curve.json /tmp/mae_loss_curve.png "$OUT/" 2>/dev/null
 }
+ab() {  # ab FLAGS_A FLAGS_B SETTING_A SETTING_B: the 256-world pipeline and its stages, A then B, one machine
+  for v in a b; do
+    if [ $v = a ]; then f=$1 st=$3; else f=$2 st=$4; fi
+    mkdir -p "$OUT/$v"
+    (cd benchmarks && XLA_FLAGS="$f" timeout "${T:-270}" python throughput.py --batches 256 --pipeline-envs 256 \
+       --no-baselines --setting "$st" --out "$OUT/$v") 2>&1 | quiet | tee "$OUT/$v/throughput.log"
+  done
+}
 adroit_train() {  # adroit_train ENCODER ITERS MINUTES TIMEOUT [more train.py flags]: DAPG + InterRep, 256 worlds
   timeout "$4" python train.py --hand adroit --num_envs "${TRAIN_ENVS:-256}" --iters "$2" --max_minutes "$3" \
      --checkpoint_every 5 --encoder "$1" --demos .cache/demos_embedded.npz --out /tmp/run "${@:5}" 2>&1 | quiet \
@@ -48,12 +59,10 @@ throughput)
   (cd benchmarks && timeout "${T:-540}" python throughput.py --batches "${BATCHES:-8192}" \
      --pipeline-envs "${PIPE_ENVS:-80,1024}" --out "$OUT") 2>&1 | quiet | tee "$OUT/throughput.log" ;;
 flags)
-  for v in default variant; do
-    f=""; [ "$v" = variant ] && f="${VARIANT_FLAGS:---xla_gpu_enable_command_buffer=FUSION,CUBLAS,CUBLASLT,CUSTOM_CALL,CUDNN,CONDITIONAL,WHILE}"
-    mkdir -p "$OUT/$v"
-    (cd benchmarks && XLA_FLAGS="$f" timeout "${T:-270}" python throughput.py --batches 256 --pipeline-envs 256 \
-       --no-baselines --out "$OUT/$v") 2>&1 | quiet | tee "$OUT/$v/throughput.log"
-  done ;;
+  ab "" "${VARIANT_FLAGS:---xla_gpu_enable_command_buffer=FUSION,CUBLAS,CUBLASLT,CUSTOM_CALL,CUDNN,CONDITIONAL,WHILE}" \
+     default default ;;
+solver)
+  ab "" "" default "${VARIANT_SETTING:-newton4_ls4}" ;;
 encoder)
   (cd benchmarks && timeout "${T:-300}" python encoder.py --out "$OUT") 2>&1 | quiet | tee "$OUT/encoder.log" ;;
 profile)

@@ -143,13 +143,16 @@ def main():
     p.add_argument("--image", type=int, default=224)
     p.add_argument("--horizon", type=int, default=200)
     p.add_argument("--no-baselines", action="store_true", help="stages and pipeline only (A/B runs)")
+    p.add_argument("--setting", default="default", choices=list(SETTINGS),
+                   help="solver setting of the env (benchmarks/physics.py SETTINGS)")
     p.add_argument("--out", default=None)
     args = p.parse_args()
     info = _common.device_info()
     print(info)
     gpu = info["platform"] == "gpu"
-    env = make_env("adroit_grasp", default_objects(), dict(horizon=args.horizon))
-    res = dict(device=info, image=args.image, horizon=args.horizon, objects=list(env.bank.names))
+    env = make_env("adroit_grasp", default_objects(), dict(horizon=args.horizon, **SETTINGS[args.setting]))
+    res = dict(device=info, image=args.image, horizon=args.horizon, objects=list(env.bank.names),
+               setting=dict(name=args.setting, **SETTINGS[args.setting]))
     save = lambda: _common.write_json(f"throughput_{_common.tag(info)}.json", res, args.out)
     pipe_envs = [int(v) for v in args.pipeline_envs.split(",")]
     batches = sorted({int(b) for b in args.batches.split(",")} | set(pipe_envs))
