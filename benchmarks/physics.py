@@ -31,6 +31,7 @@ SETTINGS = {
     "newton3_ls8": dict(solver="newton", iterations=3, ls_iterations=8),
     "newton4_ls4": dict(solver="newton", iterations=4, ls_iterations=4),
     "newton3_ls4": dict(solver="newton", iterations=3, ls_iterations=4),
+    "newton5_ls4": dict(solver="newton", iterations=5, ls_iterations=4),
     "newton2_ls4": dict(solver="newton", iterations=2, ls_iterations=4),
     "newton1_ls4": dict(solver="newton", iterations=1, ls_iterations=4),
     "cg4_ls8": dict(solver="cg", iterations=4, ls_iterations=8),

@@ -1,6 +1,7 @@
-"""Grasp env: physics, reset distribution, rewards, success, multi-object batches, NaN reset."""
+"""Grasp env: physics, reset distribution, rewards, success, multi-object batches, physics resets."""
 
 import os
+from types import SimpleNamespace
 
 import jax
 import jax.numpy as jnp
@@ -11,6 +12,7 @@ from conftest import batch
 from interrep_mjx.demos.scripted import (LIFTED_BY, ScriptedGrasp, default_params, held_after_lift,
                                          object_heights, rollout)
 from interrep_mjx.envs import make_env
+from interrep_mjx.envs.base import physics_ok
 from interrep_mjx.platform import cpu_pin_needed
 
 
@@ -80,13 +82,22 @@ def test_each_world_gets_its_own_object(env, vreset, vstep):
     np.testing.assert_allclose(d[1], 0.03, atol=5e-4)  # the box sinks ~0.2 mm into the table
 
 
-def test_nan_world_is_reset_others_untouched(env, vreset, vstep):
+def test_physics_ok_needs_finite_state_and_bounded_speed():
+    data = lambda qvel, qacc=0.0: SimpleNamespace(qpos=jnp.zeros(3), qvel=jnp.array([0.0, qvel]),
+                                                   qacc=jnp.array([qacc]))
+    assert bool(physics_ok(data(-499.0), 500.0))
+    assert not bool(physics_ok(data(-501.0), 500.0))  # finite but diverging
+    assert not bool(physics_ok(data(0.0, np.inf), 500.0)) and not bool(physics_ok(data(np.nan), 500.0))
+
+
+@pytest.mark.parametrize("bad_qvel", [np.nan, 1.0e4])  # non-finite, and finite but diverging
+def test_broken_world_is_reset_others_untouched(env, vreset, vstep, bad_qvel):
     s = vreset(jax.random.split(jax.random.PRNGKey(7), 2), jnp.array([0, 1]))
     a = jnp.zeros((2, env.action_size))
     clean = vstep(s, a)
-    bad = s.replace(data=s.data.replace(qvel=s.data.qvel.at[1, 3].set(jnp.nan)))
+    bad = s.replace(data=s.data.replace(qvel=s.data.qvel.at[1, 3].set(bad_qvel)))
     out = vstep(bad, a)
-    assert np.asarray(out.metrics["nan_reset"]).tolist() == [0.0, 1.0]
+    assert np.asarray(out.metrics["physics_reset"]).tolist() == [0.0, 1.0]
     assert np.asarray(out.done).tolist() == [0.0, 1.0]
     assert np.isfinite(np.asarray(out.data.qpos)).all() and np.isfinite(np.asarray(out.obs["state"])).all()
     np.testing.assert_array_equal(np.asarray(out.data.qpos[1]), np.asarray(s.info["qpos_start"][1]))
@@ -94,7 +105,7 @@ def test_nan_world_is_reset_others_untouched(env, vreset, vstep):
     # the restarted world steps on normally
     again = vstep(out, a)
     assert np.isfinite(np.asarray(again.data.qpos)).all()
-    assert np.asarray(again.metrics["nan_reset"]).tolist() == [0.0, 0.0]
+    assert np.asarray(again.metrics["physics_reset"]).tolist() == [0.0, 0.0]
 
 
 @pytest.fixture(scope="module")

@@ -176,7 +176,7 @@ def main(argv=None) -> int:
         eta = (args.iters - it) * dt / chunk
         last = rows[-1]
         log(f"iter {it}/{args.iters}  {rate:,.0f} env-steps/s  return {last['episode_return']:.2f}  "
-            f"success {100 * last['success_rate']:.1f}%  nan {last['nan_resets']:.0f}  "
+            f"success {100 * last['success_rate']:.1f}%  resets {last['physics_resets']:.0f}  "
             f"ETA {eta / 60:.1f} min")
     if primary:
         ck.plot_curves(run_dir)

@@ -58,6 +58,10 @@ def step_physics(model: mjx.Model, data: mjx.Data, ctrl: jax.Array, n_substeps: 
     return data
 
 
-def finite(data: mjx.Data) -> jax.Array:
-    """() bool: qpos, qvel and qacc are all finite."""
-    return jnp.isfinite(data.qpos).all() & jnp.isfinite(data.qvel).all() & jnp.isfinite(data.qacc).all()
+def physics_ok(data: mjx.Data, max_qvel: float) -> jax.Array:
+    """() bool: qpos, qvel and qacc are finite and no |qvel| exceeds max_qvel [m/s or rad/s].
+
+    A solve that diverges (e.g. a hard finger-object impact at few solver iterations) passes any
+    physical speed a few env steps before it overflows to NaN; the speed bound ends it there."""
+    finite = jnp.isfinite(data.qpos).all() & jnp.isfinite(data.qvel).all() & jnp.isfinite(data.qacc).all()
+    return finite & (jnp.abs(data.qvel).max() <= max_qvel)

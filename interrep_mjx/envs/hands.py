@@ -20,7 +20,7 @@ import numpy as np
 from mujoco import mjx
 
 from interrep_mjx.assets.pipeline import ObjectAsset
-from interrep_mjx.envs.base import MjxEnv, State, finite, step_physics
+from interrep_mjx.envs.base import MjxEnv, State, physics_ok, step_physics
 from interrep_mjx.envs.geometry import distance_to_triangles, inside_convex_pieces
 from interrep_mjx.envs.object_bank import ObjectBank
 from interrep_mjx.envs.scene import SceneSource, scene_path
@@ -88,6 +88,7 @@ def hand_config() -> ml_collections.ConfigDict:
         solver="newton",
         iterations=4,             # see benchmarks/results/physics_*.json and the held-grasp test
         ls_iterations=8,
+        max_qvel=500.0,           # m/s or rad/s, any dof: above it the physics diverged, the world restarts
         max_contact_points=-1,    # MJX numeric; -1 keeps every candidate contact
         max_geom_pairs=4,         # MJX numeric: per collision group, test only the k closest pairs
         success_radius=0.03,
@@ -198,7 +199,7 @@ class HandObjectEnv(MjxEnv):
         obs = self._observe(data, info, contacts)
         zero = jnp.zeros(())
         metrics = self._metrics(data, info, self._reward_terms(data, info, obs, contacts), contacts,
-                                nan=zero)
+                                reset=zero)
         return State(data=data, obs=obs, reward=zero, done=zero, metrics=metrics, info=info)
 
     def step(self, state: State, action: jax.Array) -> State:
@@ -208,7 +209,7 @@ class HandObjectEnv(MjxEnv):
         model = self._world_model(info)
         ctrl = self._ctrl_mid + jnp.clip(action, -1.0, 1.0) * self._ctrl_half
         data = step_physics(model, state.data, ctrl, cfg.frame_skip)
-        ok = finite(data)
+        ok = physics_ok(data, cfg.max_qvel)
         data = jax.lax.cond(ok, lambda d: d, lambda d: self._restart(d, info), data)
         pos, _ = self._object_pose(data)
         near = jnp.linalg.norm(pos - info["target_pos"]) < cfg.success_radius
@@ -222,12 +223,12 @@ class HandObjectEnv(MjxEnv):
         reward = sum(scales[k] * v for k, v in terms.items())
         reward = jnp.where(ok, reward, 0.0)
         done = ((info["step"] >= self.horizon) | ~ok).astype(jnp.float32)
-        metrics = self._metrics(data, info, terms, contacts, nan=(~ok).astype(jnp.float32),
+        metrics = self._metrics(data, info, terms, contacts, reset=(~ok).astype(jnp.float32),
                                 n_active=n_active, pairs_over=pairs_over)
         return state.replace(data=data, obs=obs, reward=reward, done=done, metrics=metrics, info=info)
 
     def _restart(self, data: mjx.Data, info: dict) -> mjx.Data:
-        """A world whose physics went non-finite restarts from its episode's start pose."""
+        """A world whose physics went non-finite or diverged restarts from its episode's start pose."""
         zeros = lambda x: jnp.zeros_like(x)
         return data.replace(qpos=info["qpos_start"], qvel=zeros(data.qvel), qacc=zeros(data.qacc),
                             qacc_warmstart=zeros(data.qacc_warmstart), act=zeros(data.act),
@@ -288,13 +289,13 @@ class HandObjectEnv(MjxEnv):
         d = self.surface_distance(obs["fingertips"], data, info["object_id"])
         return -jnp.minimum(d, self.config.dist_clip).sum()
 
-    def _metrics(self, data, info, terms, contacts, nan, n_active=None, pairs_over=None) -> dict:
+    def _metrics(self, data, info, terms, contacts, reset, n_active=None, pairs_over=None) -> dict:
         cfg = self.config
         metrics = {f"reward/{k}": v for k, v in terms.items()}
         metrics["success"] = (info["success_count"] >= cfg.success_steps).astype(jnp.float32)
         metrics.update(self._task_metrics(data, info))
         metrics["num_contacts_hand_object"] = contacts.sum()
-        metrics["nan_reset"] = nan
+        metrics["physics_reset"] = reset  # 1 where the physics went non-finite or diverged
         # contact-buffer overflow: MJX's JAX path has a static slot for every candidate contact;
         # with max_contact_points set, saturation means deeper contacts may have been dropped.
         cap = cfg.max_contact_points

@@ -44,7 +44,7 @@ class Transition(NamedTuple):
     reward: jax.Array    # (T, B)
     done: jax.Array      # (T, B)
     success: jax.Array   # (T, B) episode success flag so far
-    nan_reset: jax.Array  # (T, B)
+    physics_reset: jax.Array  # (T, B) 1 where a world restarted (non-finite or diverged physics)
 
 
 def shard_worlds(tree, mesh):
@@ -79,7 +79,7 @@ def collect(env, observer: Observer, nets: Networks, params: dict, norm: Normali
         action = mean + jnp.exp(log_std) * noise
         nxt = jax.vmap(env.step)(state, action)
         tr = Transition(pro, vis, action, log_prob(mean, log_std, action), nxt.reward, nxt.done,
-                        nxt.metrics["success"], nxt.metrics.get("nan_reset", jnp.zeros_like(nxt.reward)))
+                        nxt.metrics["success"], nxt.metrics.get("physics_reset", jnp.zeros_like(nxt.reward)))
         return (nxt, vis), tr
 
     def tick(carry, k):
@@ -108,6 +108,6 @@ def gae(reward: jax.Array, value: jax.Array, done: jax.Array, gamma: float, lam:
 
 
 def episode_metrics(trs: Transition) -> dict:
-    """Per-iteration scalars: mean return, success rate (>= 50 steps near target), NaN resets."""
+    """Per-iteration scalars: mean return, success rate (>= 50 steps near target), physics resets."""
     return dict(episode_return=trs.reward.sum(0).mean(), success_rate=trs.success[-1].mean(),
-                nan_resets=trs.nan_reset.sum())
+                physics_resets=trs.physics_reset.sum())
