@@ -1,12 +1,27 @@
 """The benchmark scripts' own arithmetic: the physics profile's trace reading and latency fit."""
 
+import importlib
 import sys
 from pathlib import Path
 
 import pytest
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
-import profile_physics as pp  # noqa: E402
+BENCHMARKS = str(Path(__file__).resolve().parents[1] / "benchmarks")
+_SCRIPT_MODULES = ("_common", "physics", "profile_physics")  # examples/ has a _common too
+
+
+@pytest.fixture(scope="module")
+def pp():
+    """benchmarks/profile_physics.py, imported without leaving benchmarks/ or its modules behind."""
+    stash = {n: sys.modules.pop(n) for n in _SCRIPT_MODULES if n in sys.modules}
+    sys.path.insert(0, BENCHMARKS)
+    try:
+        yield importlib.import_module("profile_physics")
+    finally:
+        sys.path.remove(BENCHMARKS)
+        for n in _SCRIPT_MODULES:
+            sys.modules.pop(n, None)
+        sys.modules.update(stash)
 
 
 def _trace():
@@ -23,7 +38,7 @@ def _trace():
     ]}
 
 
-def test_trace_summary_counts_stream_kernels_busy_time_and_copies():
+def test_trace_summary_counts_stream_kernels_busy_time_and_copies(pp):
     s = pp.trace_summary(_trace(), wall_s=1.0, env_steps=2)
     assert s["device_kernels"] == 3 and s["kernels_per_env_step"] == 1.5
     assert s["device_busy_s"] == pytest.approx(28e-6)
@@ -34,13 +49,13 @@ def test_trace_summary_counts_stream_kernels_busy_time_and_copies():
     assert s["top_kernels"][0]["total_ms"] == pytest.approx(0.025)
 
 
-def test_trace_without_device_tracks_says_so():
+def test_trace_without_device_tracks_says_so(pp):
     trace = {"traceEvents": [e for e in _trace()["traceEvents"] if e["pid"] == 2]}
     s = pp.trace_summary(trace, wall_s=1.0, env_steps=2)
     assert s["device_kernels"] == 0 and "CPU run" in s["note"]
 
 
-def test_latency_fit_recovers_fixed_and_per_world_cost():
+def test_latency_fit_recovers_fixed_and_per_world_cost(pp):
     rows = [dict(batch=b, steps=10, seconds=10 * (0.004 + 3e-6 * b)) for b in (64, 256, 1024)]
     fit = pp.latency_fit(rows)
     assert fit["fixed_ms"] == pytest.approx(4.0) and fit["per_world_us"] == pytest.approx(3.0)
