@@ -5,7 +5,7 @@ temporally correlated random actions, a = clip(0.8 a + 0.6 N(0, 1), -1, 1); ever
 reset (non-finite state, or |qvel| above the env's max_qvel) is counted per object.
 
 --trace follows one divergence instead: the first world to reset under the default setting
-(same actions, drawn on the host) is replayed alone from --back env steps before, under each
+(same actions, drawn on the host) is replayed alone from 12 env steps before, under each
 setting, and its object's angular speed is printed per env step.
 
   python benchmarks/divergence.py --settings default,newton5_ls4 --episodes 8     # ~15 min per setting, CPU

@@ -8,7 +8,7 @@ device idle between them), which decides the fix.
 1. Time per env step at each --batches (random actions, the grasp env), fitted as
    t(N) = fixed + per_world * N: the fixed part is the latency the batch does not amortise.
 2. A jax.profiler trace of --trace-steps env steps at --trace-batch worlds, read back from its
-   Perfetto JSON: device kernels per env step, device busy time / wall time, the kernel-time
+   Perfetto JSON: device kernels per env step, device busy time / kernel span, the kernel-time
    histogram and the kernels with the most total time; device-to-host copies (a while loop
    whose trip count is data-dependent reads its predicate back every iteration).
 
@@ -93,11 +93,12 @@ def trace_summary(trace: dict, wall_s: float, env_steps: int, top: int = 15) -> 
         by_name[e["name"]][1] += e.get("dur", 0.0)
     ranked = sorted(by_name.items(), key=lambda kv: -kv[1][1])[:top]
     copy_names = collections.Counter(e["name"] for e in copies)
+    busy = busy_time(kernels) / 1e6
     out.update(
         kernels_per_env_step=len(kernels) / env_steps,
         device_span_s=span,
-        device_busy_s=busy_time(kernels) / 1e6,
-        busy_fraction_of_span=busy_time(kernels) / 1e6 / span,
+        device_busy_s=busy,
+        busy_fraction_of_span=busy / span,
         kernel_us=dict(mean=float(dur.mean()), median=float(np.median(dur)),
                        p90=float(np.percentile(dur, 90)),
                        share_under_10us=float((dur < 10).mean()),
