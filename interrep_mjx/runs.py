@@ -83,11 +83,15 @@ def build(config: dict, run_dir: Path, log=print, mesh=None):
 
 
 def init_runners(fns, observer, env, demos, aux, seeds, bc_epochs, bc_lr, log=print):
+    """Runner states of every seed, (seeds, ...): fresh policy and value nets, the observation
+    normaliser fitted to the demos (if any), then bc_epochs of behaviour cloning (0: none)."""
     import jax
     import jax.numpy as jnp
     from interrep_mjx.demos.bc import behaviour_clone
     from interrep_mjx.rl import Normalizer
     from interrep_mjx.rl.networks import init_params
+
+    clone = demos is not None and bc_epochs > 0
 
     def one(seed):
         key = jax.random.PRNGKey(seed)
@@ -96,13 +100,13 @@ def init_runners(fns, observer, env, demos, aux, seeds, bc_epochs, bc_lr, log=pr
         bc = jnp.zeros(max(bc_epochs, 1))
         if demos is not None:
             norm = Normalizer.fit(demos.pro, demos.vis)
-        if demos is not None and bc_epochs > 0:
+        if clone:
             params, bc = behaviour_clone(fns.nets, params, norm, demos, jax.random.fold_in(key, 1), bc_epochs,
                                          64, bc_lr)
         return fns.init(jax.random.fold_in(key, 2), params, norm, None), bc
 
     runners, bc = jax.jit(jax.vmap(one))(jnp.asarray(seeds))
-    if demos is not None and bc_epochs > 0:
+    if clone:
         log(f"BC: loss {float(bc[:, 0].mean()):.4f} -> {float(bc[:, -1].mean()):.4f} over {bc.shape[1]} epochs")
     return runners
 
