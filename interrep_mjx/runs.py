@@ -15,6 +15,28 @@ TASK_ENVS = {"grasp": "{hand}_grasp", "drawer_open": "drawer_open", "point_reach
 TASKS_WITHOUT_DEMOS = ("drawer_open", "point_reach")  # trained from scratch (paper Eq. 10)
 
 
+def physics_defaults(task: str, hand: str) -> dict:
+    """The solver iteration counts of the task's env ({} for envs without an MJX solver)."""
+    from interrep_mjx.envs import default_config as default_env_config
+    if task == "point_reach":
+        return {}
+    cfg = default_env_config(TASK_ENVS[task].format(hand=hand))
+    return dict(iterations=cfg.iterations, ls_iterations=cfg.ls_iterations)
+
+
+def env_config(config: dict):
+    """The ConfigDict of a hand-task run's env: the env's defaults with the run's hand, horizon and
+    solver iterations (runs from before the solver keys were recorded used Newton 4 / line search 8)."""
+    from interrep_mjx.envs import default_config as default_env_config
+    cfg = default_env_config(TASK_ENVS[config["task"]].format(hand=config["hand"]))
+    cfg.hand = config["hand"]
+    if config["horizon"]:
+        cfg.horizon = config["horizon"]
+    cfg.iterations = config.get("solver_iterations", 4)
+    cfg.ls_iterations = config.get("ls_iterations", 8)
+    return cfg
+
+
 def build(config: dict, run_dir: Path, log=print, mesh=None):
     """Env, observer, train functions, demos, encoder from a run config (mesh: device mesh for
     data parallelism over worlds, or None)."""
@@ -24,7 +46,7 @@ def build(config: dict, run_dir: Path, log=print, mesh=None):
     from interrep_mjx.assets import closest_shapes, load_objects
     from interrep_mjx.demos.dataset import load_demos, remap_objects, save_demos
     from interrep_mjx.demos.generate import generate_demos
-    from interrep_mjx.envs import default_config as default_env_config, make_env, uses_object_set
+    from interrep_mjx.envs import make_env, uses_object_set
     from interrep_mjx.pipeline import build_observer, demo_inputs
     from interrep_mjx.rl import Observer, default_config, make_train
     from interrep_mjx.vision import make_encoder
@@ -38,10 +60,7 @@ def build(config: dict, run_dir: Path, log=print, mesh=None):
         train_cfg.update(hidden=(64, 64), use_demos=False)
         return env, observer, make_train(train_cfg, env, observer, mesh=mesh), None, None, None, train_cfg
     env_name = TASK_ENVS[config["task"]].format(hand=config["hand"])
-    env_cfg = default_env_config(env_name)
-    env_cfg.hand = config["hand"]
-    if config["horizon"]:
-        env_cfg.horizon = config["horizon"]
+    env_cfg = env_config(config)
     objects = None
     if uses_object_set(env_name):
         names = config.get("object_names")

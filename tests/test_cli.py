@@ -9,7 +9,10 @@ import pytest
 
 import eval as eval_cli
 import train as train_cli
-from interrep_mjx.rl.checkpoint import CheckpointMismatch
+from interrep_mjx.cli import train as train_module
+from interrep_mjx.envs import default_config as default_env_config
+from interrep_mjx.rl.checkpoint import CheckpointMismatch, check_resume
+from interrep_mjx.runs import env_config
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -24,12 +27,26 @@ def _returns(run: Path):
     (["--encoder", "/no/such.pth"], "no such checkpoint"),
     (["--feature", "clip"], "invalid choice"),
     (["--seeds", "1,x"], "comma list of integers"),
+    (["--ls_iterations", "0"], "--ls_iterations must be >= 1"),
 ])
 def test_bad_flags_give_one_line_errors(flags, message):
     out = subprocess.run([sys.executable, "train.py", *flags], cwd=ROOT, capture_output=True, text=True,
                          timeout=120)
     assert out.returncode == 2
     assert message in out.stderr.strip().splitlines()[-1]
+
+
+def test_run_records_its_solver_iterations_and_a_resume_must_match():
+    default = default_env_config("adroit_grasp")
+    run = train_module.run_config(train_module.parse_args(["--hand", "adroit"]))
+    assert (run["solver_iterations"], run["ls_iterations"]) == (default.iterations, default.ls_iterations)
+    other = train_module.run_config(train_module.parse_args(["--hand", "adroit", "--ls_iterations", "3"]))
+    assert env_config(other).ls_iterations == 3 and env_config(other).iterations == default.iterations
+    with pytest.raises(CheckpointMismatch, match="ls_iterations: checkpoint"):
+        check_resume(run, other)
+    # a run from before the keys were recorded ran Newton 4 / line search 8
+    old = {k: v for k, v in run.items() if k not in ("solver_iterations", "ls_iterations")}
+    assert (env_config(old).iterations, env_config(old).ls_iterations) == (4, 8)
 
 
 def test_resume_reproduces_the_same_iterations(tmp_path):

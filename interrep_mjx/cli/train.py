@@ -23,7 +23,7 @@ from interrep_mjx.assets import EMBEDDED, parse_names
 from interrep_mjx.platform import enable_compilation_cache, gpu_expected, init_distributed
 from interrep_mjx.features.registry import FEATURES
 from interrep_mjx.envs.hands import HANDS
-from interrep_mjx.runs import TASK_ENVS, TASKS_WITHOUT_DEMOS, build, init_runners
+from interrep_mjx.runs import TASK_ENVS, TASKS_WITHOUT_DEMOS, build, init_runners, physics_defaults
 
 
 def parse_args(argv=None) -> argparse.Namespace:
@@ -46,6 +46,10 @@ def parse_args(argv=None) -> argparse.Namespace:
     p.add_argument("--seeds", default=None, help="comma list: several seeds in one compiled program")
     p.add_argument("--horizon", type=int, default=None, help="episode length (default: the task's)")
     p.add_argument("--image_size", "--image-size", type=int, default=224)
+    p.add_argument("--solver_iterations", "--solver-iterations", type=int, default=None,
+                   help="physics solver (Newton) iterations per substep (default: the env's)")
+    p.add_argument("--ls_iterations", "--ls-iterations", type=int, default=None,
+                   help="line-search iterations per solver iteration (default: the env's)")
     p.add_argument("--bc_epochs", type=int, default=200)
     p.add_argument("--bc_lr", type=float, default=1e-5)
     p.add_argument("--demo_candidates", type=int, default=8, help="scripted candidates per object")
@@ -78,12 +82,18 @@ def parse_args(argv=None) -> argparse.Namespace:
         p.error(f"--seeds must be a comma list of integers, got {args.seeds!r}")
     if args.coordinator and not 0 <= args.process_id < args.num_processes:
         p.error(f"--process_id must be in [0, {args.num_processes}), got {args.process_id}")
+    for flag in ("solver_iterations", "ls_iterations"):
+        if getattr(args, flag) is not None and getattr(args, flag) < 1:
+            p.error(f"--{flag} must be >= 1, got {getattr(args, flag)}")
     if args.iters is None:
         args.iters = 900 if gpu_expected() else 2
     if args.task == "point_reach":
         args.feature = "proprio"
     if args.task in TASKS_WITHOUT_DEMOS:
         args.no_demos = True
+    physics = physics_defaults(args.task, args.hand)  # recorded in the run: a resume keeps its physics
+    args.solver_iterations = args.solver_iterations or physics.get("iterations")
+    args.ls_iterations = args.ls_iterations or physics.get("ls_iterations")
     args.out = Path(args.out or f"runs/{args.task}_{args.feature}_{args.algo}")
     return args
 
@@ -93,7 +103,8 @@ def run_config(args) -> dict:
                 object_names=parse_names(args.object_names), protocol_objects=True,
                 demos=args.demos, no_demos=args.no_demos, encoder=args.encoder, encoder_kind=args.encoder_kind,
                 iters=args.iters, num_envs=args.num_envs, seeds=args.seed_list, horizon=args.horizon,
-                image_size=args.image_size, bc_epochs=args.bc_epochs, bc_lr=args.bc_lr,
+                image_size=args.image_size, solver_iterations=args.solver_iterations,
+                ls_iterations=args.ls_iterations, bc_epochs=args.bc_epochs, bc_lr=args.bc_lr,
                 demo_candidates=args.demo_candidates, checkpoint_every=args.checkpoint_every)
 
 
