@@ -35,6 +35,12 @@ SETTINGS = {
     "newton2_ls4": dict(solver="newton", iterations=2, ls_iterations=4),
     "newton1_ls4": dict(solver="newton", iterations=1, ls_iterations=4),
     "cg4_ls8": dict(solver="cg", iterations=4, ls_iterations=8),
+    # the same control interval (10 ms) in fewer, longer physics steps (MuJoCo Playground's hands: 10 ms)
+    "dt5ms_skip2": dict(solver="newton", iterations=4, ls_iterations=8, timestep=0.005, frame_skip=2),
+    "dt10ms_skip1": dict(solver="newton", iterations=4, ls_iterations=8, timestep=0.01, frame_skip=1),
+    "dt5ms_skip2_implicitfast": dict(solver="newton", iterations=4, ls_iterations=8, timestep=0.005, frame_skip=2,
+                                     integrator="implicitfast"),
+    "dt5ms_skip2_newton5_ls4": dict(solver="newton", iterations=5, ls_iterations=4, timestep=0.005, frame_skip=2),
     "default_maxcontact32": dict(solver="newton", iterations=4, ls_iterations=8, max_contact_points=32),
 }
 
@@ -103,7 +109,7 @@ def main():
     print(info)
     objects = default_objects()
     grasp_objects = default_objects(names=["sphere_medium", "box_small", "cylinder_medium", "mug"])
-    results = dict(device=info, objects=[o.name for o in objects], frame_skip=5, sweeps={})
+    results = dict(device=info, objects=[o.name for o in objects], sweeps={})
     envs = {}
 
     def get_env(name, objs=objects):

@@ -5,6 +5,7 @@ from types import SimpleNamespace
 
 import jax
 import jax.numpy as jnp
+import mujoco
 import numpy as np
 import pytest
 
@@ -20,6 +21,15 @@ def test_cpu_pin_in_force():
     if not cpu_pin_needed():
         pytest.skip("a GPU is expected: the CPU pin is off by design")
     assert len(os.sched_getaffinity(0)) == 1
+
+
+def test_physics_options_reach_the_model(objects):
+    cfg = dict(num_slots=2, timestep=0.005, frame_skip=2, integrator="implicitfast", iterations=5, ls_iterations=4)
+    opt = make_env("adroit_grasp", objects, cfg).mj_model.opt
+    assert (opt.timestep, opt.integrator, opt.iterations, opt.ls_iterations) == (
+        0.005, mujoco.mjtIntegrator.mjINT_IMPLICITFAST, 5, 4)
+    with pytest.raises(ValueError, match="unknown integrator 'rk5'"):
+        make_env("adroit_grasp", objects, dict(num_slots=2, integrator="rk5"))
 
 
 def test_reset_distribution(env, vreset):

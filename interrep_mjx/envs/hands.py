@@ -67,6 +67,7 @@ HANDS = {
 }
 
 SOLVERS = {"newton": mujoco.mjtSolver.mjSOL_NEWTON, "cg": mujoco.mjtSolver.mjSOL_CG}
+INTEGRATORS = {"euler": mujoco.mjtIntegrator.mjINT_EULER, "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST}
 
 
 def hand_spec(name: str) -> dict:
@@ -85,6 +86,7 @@ def hand_config() -> ml_collections.ConfigDict:
         object_mass=-1.0,         # kg; > 0 overrides every object's mass (Allegro protocol: 0.03)
         timestep=0.002,
         frame_skip=5,
+        integrator="euler",
         solver="newton",
         iterations=4,             # see benchmarks/results/physics_*.json and the held-grasp test
         ls_iterations=8,
@@ -121,10 +123,12 @@ class HandObjectEnv(MjxEnv):
         hand = hand_spec(cfg.hand)
         if cfg.solver not in SOLVERS:
             raise ValueError(f"unknown solver {cfg.solver!r}; have {sorted(SOLVERS)}")
+        if cfg.integrator not in INTEGRATORS:
+            raise ValueError(f"unknown integrator {cfg.integrator!r}; have {sorted(INTEGRATORS)}")
         if cfg.object_mass > 0:
             objects = [o.with_mass(cfg.object_mass) for o in objects]
-        options = dict(timestep=cfg.timestep, solver=SOLVERS[cfg.solver], iterations=cfg.iterations,
-                       ls_iterations=cfg.ls_iterations)
+        options = dict(timestep=cfg.timestep, integrator=INTEGRATORS[cfg.integrator], solver=SOLVERS[cfg.solver],
+                       iterations=cfg.iterations, ls_iterations=cfg.ls_iterations)
         numerics = {k: cfg[k] for k in ("max_contact_points", "max_geom_pairs") if cfg[k] > 0}
         self.bank = ObjectBank(scene or str(scene_path(hand["scene"])), objects, cfg.num_slots,
                                cfg.friction, options, numerics, object_body=self.object_body)
