@@ -15,25 +15,31 @@ TASK_ENVS = {"grasp": "{hand}_grasp", "drawer_open": "drawer_open", "point_reach
 TASKS_WITHOUT_DEMOS = ("drawer_open", "point_reach")  # trained from scratch (paper Eq. 10)
 
 
+# the env settings that make a run's physics (recorded in its config: a resume keeps them)
+PHYSICS_KEYS = ("timestep", "frame_skip", "integrator", "solver", "iterations", "ls_iterations")
+# the physics of runs from before it was recorded
+LEGACY_PHYSICS = dict(timestep=0.002, frame_skip=5, integrator="euler", solver="newton", iterations=4,
+                      ls_iterations=8)
+
+
 def physics_defaults(task: str, hand: str) -> dict:
-    """The solver iteration counts of the task's env ({} for envs without an MJX solver)."""
+    """The task env's default physics settings (PHYSICS_KEYS; {} for envs without an MJX solver)."""
     from interrep_mjx.envs import default_config as default_env_config
     if task == "point_reach":
         return {}
     cfg = default_env_config(TASK_ENVS[task].format(hand=hand))
-    return dict(iterations=cfg.iterations, ls_iterations=cfg.ls_iterations)
+    return {k: cfg[k] for k in PHYSICS_KEYS}
 
 
 def env_config(config: dict):
     """The ConfigDict of a hand-task run's env: the env's defaults with the run's hand, horizon and
-    solver iterations (runs from before the solver keys were recorded used Newton 4 / line search 8)."""
+    physics (``LEGACY_PHYSICS`` for runs that did not record it)."""
     from interrep_mjx.envs import default_config as default_env_config
     cfg = default_env_config(TASK_ENVS[config["task"]].format(hand=config["hand"]))
     cfg.hand = config["hand"]
     if config["horizon"]:
         cfg.horizon = config["horizon"]
-    cfg.iterations = config.get("solver_iterations", 4)
-    cfg.ls_iterations = config.get("ls_iterations", 8)
+    cfg.update(config.get("physics", LEGACY_PHYSICS))
     return cfg
 
 

@@ -12,7 +12,7 @@ import train as train_cli
 from interrep_mjx.cli import train as train_module
 from interrep_mjx.envs import default_config as default_env_config
 from interrep_mjx.rl.checkpoint import CheckpointMismatch, check_resume
-from interrep_mjx.runs import env_config
+from interrep_mjx.runs import LEGACY_PHYSICS, PHYSICS_KEYS, env_config
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -36,17 +36,17 @@ def test_bad_flags_give_one_line_errors(flags, message):
     assert message in out.stderr.strip().splitlines()[-1]
 
 
-def test_run_records_its_solver_iterations_and_a_resume_must_match():
+def test_run_records_its_physics_and_a_resume_must_match():
     default = default_env_config("adroit_grasp")
     run = train_module.run_config(train_module.parse_args(["--hand", "adroit"]))
-    assert (run["solver_iterations"], run["ls_iterations"]) == (default.iterations, default.ls_iterations)
+    assert run["physics"] == {k: default[k] for k in PHYSICS_KEYS}
     other = train_module.run_config(train_module.parse_args(["--hand", "adroit", "--ls_iterations", "3"]))
     assert env_config(other).ls_iterations == 3 and env_config(other).iterations == default.iterations
-    with pytest.raises(CheckpointMismatch, match="ls_iterations: checkpoint"):
+    with pytest.raises(CheckpointMismatch, match="physics: checkpoint"):
         check_resume(run, other)
-    # a run from before the keys were recorded ran Newton 4 / line search 8
-    old = {k: v for k, v in run.items() if k not in ("solver_iterations", "ls_iterations")}
-    assert (env_config(old).iterations, env_config(old).ls_iterations) == (4, 8)
+    # a run that did not record its physics gets the physics of its time
+    old = {k: v for k, v in run.items() if k != "physics"}
+    assert {k: env_config(old)[k] for k in PHYSICS_KEYS} == LEGACY_PHYSICS
 
 
 def test_resume_reproduces_the_same_iterations(tmp_path):

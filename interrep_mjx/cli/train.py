@@ -91,9 +91,10 @@ def parse_args(argv=None) -> argparse.Namespace:
         args.feature = "proprio"
     if args.task in TASKS_WITHOUT_DEMOS:
         args.no_demos = True
-    physics = physics_defaults(args.task, args.hand)  # recorded in the run: a resume keeps its physics
-    args.solver_iterations = args.solver_iterations or physics.get("iterations")
-    args.ls_iterations = args.ls_iterations or physics.get("ls_iterations")
+    args.physics = physics_defaults(args.task, args.hand)  # recorded in the run: a resume keeps it
+    for flag, key in (("solver_iterations", "iterations"), ("ls_iterations", "ls_iterations")):
+        if getattr(args, flag) is not None and args.physics:
+            args.physics[key] = getattr(args, flag)
     args.out = Path(args.out or f"runs/{args.task}_{args.feature}_{args.algo}")
     return args
 
@@ -103,8 +104,7 @@ def run_config(args) -> dict:
                 object_names=parse_names(args.object_names), protocol_objects=True,
                 demos=args.demos, no_demos=args.no_demos, encoder=args.encoder, encoder_kind=args.encoder_kind,
                 iters=args.iters, num_envs=args.num_envs, seeds=args.seed_list, horizon=args.horizon,
-                image_size=args.image_size, solver_iterations=args.solver_iterations,
-                ls_iterations=args.ls_iterations, bc_epochs=args.bc_epochs, bc_lr=args.bc_lr,
+                image_size=args.image_size, physics=args.physics, bc_epochs=args.bc_epochs, bc_lr=args.bc_lr,
                 demo_candidates=args.demo_candidates, checkpoint_every=args.checkpoint_every)
 
 

@@ -20,7 +20,7 @@ import numpy as np
 
 # settings that change array shapes or the meaning of a run: a resume must match them
 RESUME_KEYS = ("task", "hand", "algo", "feature", "encoder_kind", "image_size", "num_envs", "seeds",
-               "horizon", "objects", "object_names", "no_demos", "solver_iterations", "ls_iterations")
+               "horizon", "objects", "object_names", "no_demos", "physics")
 
 
 class CheckpointMismatch(ValueError):
