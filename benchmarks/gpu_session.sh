@@ -6,7 +6,8 @@
 #     graphs for while loops) on the 256-world pipeline and its stages, both on this one machine;
 #     outputs in $OUT/a (default) and $OUT/b (variant)
 #   bash benchmarks/gpu_session.sh solver       # the same A/B for a solver setting (VARIANT_SETTING, a name in
-#     benchmarks/physics.py SETTINGS; default newton5_ls4) against the default; outputs in $OUT/a, $OUT/b
+#     benchmarks/physics.py SETTINGS; default dt5ms_skip2_newton5_ls4) against the default; outputs in $OUT/a,
+#     $OUT/b (both take ~9 min: give the call its full 600 s)
 #   bash benchmarks/gpu_session.sh encoder      # ViT-S/16 fp32 / bf16 / bf16+cuDNN, ResNet-50, InterRep step,
 #     batch 64..4096
 #   bash benchmarks/gpu_session.sh profile      # physics latency vs batch, and a kernel-level trace of the
@@ -62,7 +63,7 @@ flags)
   ab "" "${VARIANT_FLAGS:---xla_gpu_enable_command_buffer=FUSION,CUBLAS,CUBLASLT,CUSTOM_CALL,CUDNN,CONDITIONAL,WHILE}" \
      default default ;;
 solver)
-  ab "" "" default "${VARIANT_SETTING:-newton5_ls4}" ;;
+  ab "" "" default "${VARIANT_SETTING:-dt5ms_skip2_newton5_ls4}" ;;
 encoder)
   (cd benchmarks && timeout "${T:-300}" python encoder.py --out "$OUT") 2>&1 | quiet | tee "$OUT/encoder.log" ;;
 profile)

@@ -1,4 +1,5 @@
-"""The benchmark scripts' own arithmetic: the physics profile's trace reading and latency fit."""
+"""The benchmark scripts' own arithmetic: the physics profile's trace reading and latency fit, and the
+physics settings they compare."""
 
 import importlib
 import sys
@@ -59,3 +60,12 @@ def test_latency_fit_recovers_fixed_and_per_world_cost(pp):
     rows = [dict(batch=b, steps=10, seconds=10 * (0.004 + 3e-6 * b)) for b in (64, 256, 1024)]
     fit = pp.latency_fit(rows)
     assert fit["fixed_ms"] == pytest.approx(4.0) and fit["per_world_us"] == pytest.approx(3.0)
+
+
+def test_physics_settings_are_env_configs_with_a_10ms_control_step(pp):
+    from interrep_mjx.envs.hands import hand_config
+    cfg = hand_config()
+    for name, setting in importlib.import_module("physics").SETTINGS.items():  # on the path pp set
+        assert set(setting) <= set(cfg), name
+        merged = {**cfg, **setting}
+        assert merged["timestep"] * merged["frame_skip"] == pytest.approx(0.01), name
