@@ -35,7 +35,7 @@ SETTINGS = {
     "newton2_ls4": dict(solver="newton", iterations=2, ls_iterations=4),
     "newton1_ls4": dict(solver="newton", iterations=1, ls_iterations=4),
     "cg4_ls8": dict(solver="cg", iterations=4, ls_iterations=8),
-    # the same control interval (10 ms) in fewer, longer physics steps (MuJoCo Playground's hands: 10 ms)
+    # the same control interval (10 ms) in fewer, longer physics steps (MuJoCo Playground's LEAP env: 10 ms)
     "dt5ms_skip2": dict(solver="newton", iterations=4, ls_iterations=8, timestep=0.005, frame_skip=2),
     "dt10ms_skip1": dict(solver="newton", iterations=4, ls_iterations=8, timestep=0.01, frame_skip=1),
     "dt5ms_skip2_implicitfast": dict(solver="newton", iterations=4, ls_iterations=8, timestep=0.005, frame_skip=2,

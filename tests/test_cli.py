@@ -28,6 +28,7 @@ def _returns(run: Path):
     (["--feature", "clip"], "invalid choice"),
     (["--seeds", "1,x"], "comma list of integers"),
     (["--ls_iterations", "0"], "--ls_iterations must be >= 1"),
+    (["--task", "point_reach", "--solver_iterations", "5"], "the point_reach task has no MJX solver"),
 ])
 def test_bad_flags_give_one_line_errors(flags, message):
     out = subprocess.run([sys.executable, "train.py", *flags], cwd=ROOT, capture_output=True, text=True,

@@ -93,7 +93,9 @@ def parse_args(argv=None) -> argparse.Namespace:
         args.no_demos = True
     args.physics = physics_defaults(args.task, args.hand)  # recorded in the run: a resume keeps it
     for flag, key in (("solver_iterations", "iterations"), ("ls_iterations", "ls_iterations")):
-        if getattr(args, flag) is not None and args.physics:
+        if getattr(args, flag) is not None:
+            if not args.physics:
+                p.error(f"--{flag}: the {args.task} task has no MJX solver")
             args.physics[key] = getattr(args, flag)
     args.out = Path(args.out or f"runs/{args.task}_{args.feature}_{args.algo}")
     return args
