@@ -82,9 +82,6 @@ def parse_args(argv=None) -> argparse.Namespace:
         p.error(f"--seeds must be a comma list of integers, got {args.seeds!r}")
     if args.coordinator and not 0 <= args.process_id < args.num_processes:
         p.error(f"--process_id must be in [0, {args.num_processes}), got {args.process_id}")
-    for flag in ("solver_iterations", "ls_iterations"):
-        if getattr(args, flag) is not None and getattr(args, flag) < 1:
-            p.error(f"--{flag} must be >= 1, got {getattr(args, flag)}")
     if args.iters is None:
         args.iters = 900 if gpu_expected() else 2
     if args.task == "point_reach":
@@ -93,10 +90,14 @@ def parse_args(argv=None) -> argparse.Namespace:
         args.no_demos = True
     args.physics = physics_defaults(args.task, args.hand)  # recorded in the run: a resume keeps it
     for flag, key in (("solver_iterations", "iterations"), ("ls_iterations", "ls_iterations")):
-        if getattr(args, flag) is not None:
-            if not args.physics:
-                p.error(f"--{flag}: the {args.task} task has no MJX solver")
-            args.physics[key] = getattr(args, flag)
+        value = getattr(args, flag)
+        if value is None:
+            continue
+        if value < 1:
+            p.error(f"--{flag} must be >= 1, got {value}")
+        if not args.physics:
+            p.error(f"--{flag}: the {args.task} task has no MJX solver")
+        args.physics[key] = value
     args.out = Path(args.out or f"runs/{args.task}_{args.feature}_{args.algo}")
     return args
 
