@@ -31,6 +31,14 @@ def physics_defaults(task: str, hand: str) -> dict:
     return {k: cfg[k] for k in PHYSICS_KEYS}
 
 
+def physics_for_resume(saved: dict, physics: dict, overridden: bool) -> dict:
+    """A resumed run's physics: its own (LEGACY_PHYSICS if it did not record it), even where the env
+    defaults changed since. Solver flags given for the resume (overridden) must match it instead."""
+    if overridden or not physics:
+        return physics
+    return saved.get("physics", LEGACY_PHYSICS)
+
+
 def env_config(config: dict):
     """The ConfigDict of a hand-task run's env: the env's defaults with the run's hand, horizon and
     physics (``LEGACY_PHYSICS`` for runs that did not record it)."""

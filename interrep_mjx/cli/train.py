@@ -23,7 +23,8 @@ from interrep_mjx.assets import EMBEDDED, parse_names
 from interrep_mjx.platform import enable_compilation_cache, gpu_expected, init_distributed
 from interrep_mjx.features.registry import FEATURES
 from interrep_mjx.envs.hands import HANDS
-from interrep_mjx.runs import TASK_ENVS, TASKS_WITHOUT_DEMOS, build, init_runners, physics_defaults
+from interrep_mjx.runs import (TASK_ENVS, TASKS_WITHOUT_DEMOS, build, init_runners, physics_defaults,
+                              physics_for_resume)
 
 
 def parse_args(argv=None) -> argparse.Namespace:
@@ -127,7 +128,10 @@ def main(argv=None) -> int:
     config = run_config(args)
     primary = jax.process_index() == 0  # writes config, metrics and plots; every process checkpoints
     if args.resume:
-        ck.check_resume(ck.read_config(run_dir), config)
+        saved = ck.read_config(run_dir)
+        overridden = args.solver_iterations is not None or args.ls_iterations is not None
+        config["physics"] = physics_for_resume(saved, config["physics"], overridden)
+        ck.check_resume(saved, config)
     elif (run_dir / "checkpoints").exists():
         raise SystemExit(f"{run_dir} already holds a run; pass --resume to continue it or another --out")
     if primary:
