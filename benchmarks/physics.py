@@ -24,24 +24,30 @@ from interrep_mjx.assets import default_objects
 from interrep_mjx.demos.scripted import (LIFTED_BY, ScriptedGrasp, default_params, held_after_lift,
                                          object_heights, rollout)
 from interrep_mjx.envs import make_env
+from interrep_mjx.runs import physics_defaults
 
+# each setting is complete over the solver and the step (the env default changed in Dec 2026: results
+# recorded earlier under "default" are the 2 ms x 5, Newton 4 / ls 8 of "dt2ms_skip5_newton4_ls8")
+DT2MS = dict(timestep=0.002, frame_skip=5)
+DT5MS = dict(timestep=0.005, frame_skip=2)
 SETTINGS = {
-    "default": dict(solver="newton", iterations=4, ls_iterations=8),
-    "stock_newton20_ls50": dict(solver="newton", iterations=20, ls_iterations=50),
-    "newton3_ls8": dict(solver="newton", iterations=3, ls_iterations=8),
-    "newton4_ls4": dict(solver="newton", iterations=4, ls_iterations=4),
-    "newton3_ls4": dict(solver="newton", iterations=3, ls_iterations=4),
-    "newton5_ls4": dict(solver="newton", iterations=5, ls_iterations=4),
-    "newton2_ls4": dict(solver="newton", iterations=2, ls_iterations=4),
-    "newton1_ls4": dict(solver="newton", iterations=1, ls_iterations=4),
-    "cg4_ls8": dict(solver="cg", iterations=4, ls_iterations=8),
+    "default": physics_defaults("grasp", "adroit"),  # the env's own (interrep_mjx/envs/hands.py)
+    "dt2ms_skip5_newton4_ls8": dict(solver="newton", iterations=4, ls_iterations=8, **DT2MS),
+    "stock_newton20_ls50": dict(solver="newton", iterations=20, ls_iterations=50, **DT2MS),
+    "newton3_ls8": dict(solver="newton", iterations=3, ls_iterations=8, **DT2MS),
+    "newton4_ls4": dict(solver="newton", iterations=4, ls_iterations=4, **DT2MS),
+    "newton3_ls4": dict(solver="newton", iterations=3, ls_iterations=4, **DT2MS),
+    "newton5_ls4": dict(solver="newton", iterations=5, ls_iterations=4, **DT2MS),
+    "newton2_ls4": dict(solver="newton", iterations=2, ls_iterations=4, **DT2MS),
+    "newton1_ls4": dict(solver="newton", iterations=1, ls_iterations=4, **DT2MS),
+    "cg4_ls8": dict(solver="cg", iterations=4, ls_iterations=8, **DT2MS),
+    "default_maxcontact32": dict(solver="newton", iterations=4, ls_iterations=8, max_contact_points=32, **DT2MS),
     # the same control interval (10 ms) in fewer, longer physics steps (MuJoCo Playground's LEAP env: 10 ms)
-    "dt5ms_skip2": dict(solver="newton", iterations=4, ls_iterations=8, timestep=0.005, frame_skip=2),
+    "dt5ms_skip2": dict(solver="newton", iterations=4, ls_iterations=8, **DT5MS),
     "dt10ms_skip1": dict(solver="newton", iterations=4, ls_iterations=8, timestep=0.01, frame_skip=1),
-    "dt5ms_skip2_implicitfast": dict(solver="newton", iterations=4, ls_iterations=8, timestep=0.005, frame_skip=2,
-                                     integrator="implicitfast"),
-    "dt5ms_skip2_newton5_ls4": dict(solver="newton", iterations=5, ls_iterations=4, timestep=0.005, frame_skip=2),
-    "default_maxcontact32": dict(solver="newton", iterations=4, ls_iterations=8, max_contact_points=32),
+    "dt5ms_skip2_implicitfast": dict(solver="newton", iterations=4, ls_iterations=8, integrator="implicitfast",
+                                     **DT5MS),
+    "dt5ms_skip2_newton5_ls4": dict(solver="newton", iterations=5, ls_iterations=4, **DT5MS),
 }
 
 

@@ -24,10 +24,10 @@ def test_cpu_pin_in_force():
 
 
 def test_physics_options_reach_the_model(objects):
-    cfg = dict(num_slots=2, timestep=0.005, frame_skip=2, integrator="implicitfast", iterations=5, ls_iterations=4)
+    cfg = dict(num_slots=2, timestep=0.004, integrator="implicitfast", iterations=6, ls_iterations=3)  # none default
     opt = make_env("adroit_grasp", objects, cfg).mj_model.opt
     assert (opt.timestep, opt.integrator, opt.iterations, opt.ls_iterations) == (
-        0.005, mujoco.mjtIntegrator.mjINT_IMPLICITFAST, 5, 4)
+        0.004, mujoco.mjtIntegrator.mjINT_IMPLICITFAST, 6, 3)
     with pytest.raises(ValueError, match="unknown integrator 'rk5'"):
         make_env("adroit_grasp", objects, dict(num_slots=2, integrator="rk5"))
 

@@ -101,8 +101,9 @@ def test_drawer_handle_is_the_object_and_success_logic(drawer):
     slide = env._slide
     pulled = state.replace(data=state.data.replace(qvel=state.data.qvel.at[slide].set(-1.0)))
     pulled = step(pulled, jnp.zeros(env.action_size))
-    assert float(pulled.obs["opening"][0]) > 0.005
-    assert float(pulled.obs["object_pos"][1]) < float(state.obs["object_pos"][1]) - 0.005
+    moved = 0.4 * 1.0 * env.config.timestep * env.config.frame_skip   # m: 40 % of 1 m/s over one env step
+    assert float(pulled.obs["opening"][0]) > moved
+    assert float(pulled.obs["object_pos"][1]) < float(state.obs["object_pos"][1]) - moved
     opened = state.replace(data=state.data.replace(qpos=state.data.qpos.at[slide].set(-0.12)))
     for _ in range(env.config.success_steps):
         opened = step(opened, jnp.zeros(env.action_size))
