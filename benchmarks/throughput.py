@@ -154,7 +154,7 @@ def main():
     res = dict(device=info, image=args.image, horizon=args.horizon, objects=list(env.bank.names),
                setting=dict(name=args.setting, **SETTINGS[args.setting]))
     save = lambda: _common.write_json(f"throughput_{_common.tag(info)}.json", res, args.out)
-    pipe_envs = [int(v) for v in args.pipeline_envs.split(",")]
+    pipe_envs = [int(v) for v in args.pipeline_envs.split(",") if v]  # "" -> the physics stage alone
     batches = sorted({int(b) for b in args.batches.split(",")} | set(pipe_envs))
     res["physics"] = []
     for b in batches:
@@ -174,11 +174,11 @@ def main():
         for k in ("render", "encoder", "pipeline", "stages"):
             print(k, res[k][-1])
         save()
-    best_rate = max(r["env_steps_per_s"] for r in res["pipeline"])
-    res["protocol_minutes_estimate"] = PROTOCOL_ENV_STEPS / best_rate / 60
     if args.no_baselines:
         save()
         return
+    best_rate = max(r["env_steps_per_s"] for r in res["pipeline"])
+    res["protocol_minutes_estimate"] = PROTOCOL_ENV_STEPS / best_rate / 60
     res["baseline_original"] = original_pipeline_rate(env, make_encoder("vit_s16", None, image_size=args.image))
     res["baseline_cpu_rollout"] = cpu_rollout_rate(env)
     save()
