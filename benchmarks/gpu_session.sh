@@ -42,9 +42,9 @@ mae() {
   cp /tmp/mae_loss_curve.json /tmp/mae_loss_curve.png "$OUT/" 2>/dev/null
 }
 ab() {  # ab FLAGS_A FLAGS_B SETTING_A SETTING_B: the 256-world pipeline and its stages, A then B, one machine
-  # (A_PIPE="" times A's physics stage alone: its whole iteration comes from an earlier call, ~4 min saved)
+  # (A_PIPE="" / B_PIPE="" time that side's physics stage alone, without its whole iteration: ~4 min saved)
   for v in a b; do
-    if [ $v = a ]; then f=$1 st=$3 pe=${A_PIPE-256}; else f=$2 st=$4 pe=256; fi
+    if [ $v = a ]; then f=$1 st=$3 pe=${A_PIPE-256}; else f=$2 st=$4 pe=${B_PIPE-256}; fi
     mkdir -p "$OUT/$v"
     (cd benchmarks && XLA_FLAGS="$f" timeout "${T:-270}" python throughput.py --batches 256 --pipeline-envs "$pe" \
        --no-baselines --setting "$st" --out "$OUT/$v") 2>&1 | quiet | tee "$OUT/$v/throughput.log"
