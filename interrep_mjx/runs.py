@@ -22,13 +22,26 @@ LEGACY_PHYSICS = dict(timestep=0.002, frame_skip=5, integrator="euler", solver="
                       ls_iterations=8)
 
 
+def physics_of(env_cfg) -> dict:
+    """The PHYSICS_KEYS entries of a hand env's config."""
+    return {k: env_cfg[k] for k in PHYSICS_KEYS}
+
+
 def physics_defaults(task: str, hand: str) -> dict:
     """The task env's default physics settings (PHYSICS_KEYS; {} for envs without an MJX solver)."""
     from interrep_mjx.envs import default_config as default_env_config
     if task == "point_reach":
         return {}
-    cfg = default_env_config(TASK_ENVS[task].format(hand=hand))
-    return {k: cfg[k] for k in PHYSICS_KEYS}
+    return physics_of(default_env_config(TASK_ENVS[task].format(hand=hand)))
+
+
+def check_demo_physics(demo_meta: dict, env_cfg, path) -> None:
+    """SystemExit where a demo file was made under other physics than the run steps (files that did
+    not record it were made under LEGACY_PHYSICS): their actions would not replay the same."""
+    made, now = demo_meta.get("physics", LEGACY_PHYSICS), physics_of(env_cfg)
+    if made != now:
+        raise SystemExit(f"demos {path} were made under physics {made}, this run steps {now}: regenerate "
+                         "them (python -m interrep_mjx.demos.generate) or leave out --demos")
 
 
 def physics_for_resume(saved: dict, physics: dict, overridden: bool) -> dict:
@@ -101,7 +114,9 @@ def build(config: dict, run_dir: Path, log=print, mesh=None):
     if use_demos:
         path = Path(config["demos"]) if config["demos"] else run_dir / "demos.npz"
         if path.is_file():
-            demoset = remap_objects(load_demos(path), list(env.bank.names))
+            demoset = load_demos(path)
+            check_demo_physics(demoset.meta, env.config, path)
+            demoset = remap_objects(demoset, list(env.bank.names))
         else:
             log(f"generating demos by scripted grasp search ({config['demo_candidates']} candidates/object)...")
             demoset = generate_demos(env, jax.random.PRNGKey(1234), config["demo_candidates"], keep=4)

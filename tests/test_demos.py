@@ -11,6 +11,7 @@ from interrep_mjx.demos.retarget import MANO_MIDDLE, MANO_PALM, MANO_TIPS, Retar
 from interrep_mjx.pipeline import demo_inputs
 from interrep_mjx.rl import Normalizer, Observer, default_config, make_train
 from interrep_mjx.rl.networks import action_dist, init_params
+from interrep_mjx.runs import LEGACY_PHYSICS, check_demo_physics, physics_of
 
 
 # per hand: its env fixture and a known joint trajectory (frame i = 0, 1, 2)
@@ -69,6 +70,21 @@ def test_dataset_roundtrip_and_errors(demos, tmp_path):
     (tmp_path / "bad.npz").write_bytes(b"nope")
     with pytest.raises(DemoFormatError, match="not a demo dataset"):
         load_demos(tmp_path / "bad.npz")
+
+
+def test_demos_record_their_physics_and_other_physics_is_refused(env, demos):
+    assert demos.meta["physics"] == physics_of(env.config)
+    check_demo_physics(demos.meta, env.config, "d.npz")  # the physics they were made under
+    other = env.config.copy_and_resolve_references()
+    other.ls_iterations += 1
+    with pytest.raises(SystemExit, match="made under physics"):
+        check_demo_physics(demos.meta, other, "d.npz")
+    old = {k: v for k, v in demos.meta.items() if k != "physics"}  # files of before: 2 ms x 5, Newton 4 / 8
+    legacy = env.config.copy_and_resolve_references()
+    legacy.update(LEGACY_PHYSICS)
+    check_demo_physics(old, legacy, "old.npz")
+    with pytest.raises(SystemExit, match="regenerate"):  # ... are refused under today's default
+        check_demo_physics(old, env.config, "old.npz")
 
 
 def test_bc_loss_falls_and_clone_beats_random(env, demos, vstep):

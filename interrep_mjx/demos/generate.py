@@ -19,6 +19,7 @@ import numpy as np
 
 from interrep_mjx.demos.dataset import DemoSet, save_demos
 from interrep_mjx.demos.scripted import ScriptedGrasp, default_params, rollout, sample_params
+from interrep_mjx.runs import physics_of
 
 
 def generate_demos(env, key: jax.Array, candidates: int = 16, keep: int = 8, batch: int = 1024,
@@ -53,7 +54,7 @@ def generate_demos(env, key: jax.Array, candidates: int = 16, keep: int = 8, bat
     rates = {name: float(cat["success"][ids == i].mean()) for i, name in enumerate(env.bank.names)}
     chosen = np.concatenate([np.flatnonzero(cat["success"] & (ids == i))[:keep] for i in range(n_obj)])
     meta = dict(hand=env.config.hand, horizon=env.horizon, generator="scripted_grasp_search",
-                candidates_per_object=candidates, success_rate=rates)
+                candidates_per_object=candidates, success_rate=rates, physics=physics_of(env.config))
     return DemoSet(list(env.bank.names), ids[chosen].astype(np.int32), cat["qpos"][chosen],
                    cat["f_pro"][chosen], cat["action"][chosen], cat["success"][chosen], meta)
 
