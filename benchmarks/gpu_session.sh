@@ -5,9 +5,10 @@
 #   bash benchmarks/gpu_session.sh flags        # before/after of an XLA flag set (VARIANT_FLAGS, default: CUDA
 #     graphs for while loops) on the 256-world pipeline and its stages, both on this one machine;
 #     outputs in $OUT/a (default) and $OUT/b (variant)
-#   bash benchmarks/gpu_session.sh solver       # the same A/B for a solver setting (VARIANT_SETTING, a name in
-#     benchmarks/physics.py SETTINGS; default dt5ms_skip2_newton5_ls4) against the default; outputs in $OUT/a,
-#     $OUT/b (both take ~9 min: give the call its full 600 s)
+#   bash benchmarks/gpu_session.sh solver       # the same A/B for two solver settings (names in
+#     benchmarks/physics.py SETTINGS): BASE_SETTING (default: the old default, 2 ms x 5, Newton 4 / ls 8) in
+#     $OUT/a, VARIANT_SETTING (default: today's default) in $OUT/b; both take ~9 min: give the call its full
+#     600 s, or set A_PIPE="" B_PIPE="" for the physics stage alone (~4 min)
 #   bash benchmarks/gpu_session.sh encoder      # ViT-S/16 fp32 / bf16 / bf16+cuDNN, ResNet-50, InterRep step,
 #     batch 64..4096
 #   bash benchmarks/gpu_session.sh profile      # physics latency vs batch, and a kernel-level trace of the
@@ -22,7 +23,8 @@
 #   bash benchmarks/gpu_session.sh protocol     # the paper's 14.4 M env steps (282 iterations x 256 worlds
 #     x 200 steps), one resumable chunk per call: the run dir comes back as $OUT/run.tar.gz; copy it
 #     into .gpu_run/ (git-excluded) and carry .gpu_run in the next call to continue (the compile
-#     cache, > 16 MiB, cannot come back: each chunk compiles for ~80 s)
+#     cache, > 16 MiB, cannot come back: each chunk compiles for ~80 s); the run started before the physics
+#     default changed (2 ms x 5) resumes with DEMOS=.cache/demos_embedded_dt2ms.npz, the demos of its physics
 # Needs the carried .whl (mujoco, mujoco-mjx, ...), .cache (processed objects, demos) and .gl (EGL).
 set -u
 jobs="throughput flags solver encoder profile physics mae train compare protocol"
@@ -52,8 +54,8 @@ ab() {  # ab FLAGS_A FLAGS_B SETTING_A SETTING_B: the 256-world pipeline and its
 }
 adroit_train() {  # adroit_train ENCODER ITERS MINUTES TIMEOUT [more train.py flags]: DAPG + InterRep, 256 worlds
   timeout "$4" python train.py --hand adroit --num_envs "${TRAIN_ENVS:-256}" --iters "$2" --max_minutes "$3" \
-     --checkpoint_every 5 --encoder "$1" --demos .cache/demos_embedded.npz --out /tmp/run "${@:5}" 2>&1 | quiet \
-     | tee "$OUT/train.log"
+     --checkpoint_every 5 --encoder "$1" --demos "${DEMOS:-.cache/demos_embedded.npz}" --out /tmp/run "${@:5}" \
+     2>&1 | quiet | tee "$OUT/train.log"
 }
 for job in "$@"; do
 case $job in
@@ -64,7 +66,7 @@ flags)
   ab "" "${VARIANT_FLAGS:---xla_gpu_enable_command_buffer=FUSION,CUBLAS,CUBLASLT,CUSTOM_CALL,CUDNN,CONDITIONAL,WHILE}" \
      default default ;;
 solver)
-  ab "" "" default "${VARIANT_SETTING:-dt5ms_skip2_newton5_ls4}" ;;
+  ab "" "" "${BASE_SETTING:-dt2ms_skip5_newton4_ls8}" "${VARIANT_SETTING:-default}" ;;
 encoder)
   (cd benchmarks && timeout "${T:-300}" python encoder.py --out "$OUT") 2>&1 | quiet | tee "$OUT/encoder.log" ;;
 profile)

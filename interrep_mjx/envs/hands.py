@@ -84,8 +84,8 @@ def hand_config() -> ml_collections.ConfigDict:
         num_slots=4,              # convex pieces per object (object pipeline's max_hulls)
         friction=1.0,
         object_mass=-1.0,         # kg; > 0 overrides every object's mass (Allegro protocol: 0.03)
-        timestep=0.005,
-        frame_skip=2,
+        timestep=0.005,           # s per physics step; x frame_skip = the 10 ms control step (until
+        frame_skip=2,             # 2026-12-13: 0.002 x 5, Newton 4 / ls 8; docs/design-choices.md)
         integrator="euler",
         solver="newton",
         iterations=5,             # see benchmarks/results/physics_*.json and the held-grasp test
