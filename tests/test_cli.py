@@ -12,7 +12,7 @@ import train as train_cli
 from interrep_mjx.cli import train as train_module
 from interrep_mjx.envs import default_config as default_env_config
 from interrep_mjx.rl.checkpoint import CheckpointMismatch, check_resume
-from interrep_mjx.runs import LEGACY_PHYSICS, PHYSICS_KEYS, env_config, physics_for_resume
+from interrep_mjx.runs import LEGACY_PHYSICS, env_config, physics_for_resume, physics_of
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -40,7 +40,7 @@ def test_bad_flags_give_one_line_errors(flags, message):
 def test_run_records_its_physics_and_a_resume_must_match():
     default = default_env_config("adroit_grasp")
     run = train_module.run_config(train_module.parse_args(["--hand", "adroit"]))
-    assert run["physics"] == {k: default[k] for k in PHYSICS_KEYS}
+    assert run["physics"] == physics_of(default)
     other = train_module.run_config(train_module.parse_args(["--hand", "adroit", "--ls_iterations", "3"]))
     assert env_config(other).ls_iterations == 3 and env_config(other).iterations == default.iterations
     with pytest.raises(CheckpointMismatch, match="physics: checkpoint"):  # flags that differ from the run's
@@ -49,7 +49,7 @@ def test_run_records_its_physics_and_a_resume_must_match():
     assert physics_for_resume(other, run["physics"], overridden=False) == other["physics"]
     # a run that did not record its physics gets the physics of its time
     old = {k: v for k, v in run.items() if k != "physics"}
-    assert {k: env_config(old)[k] for k in PHYSICS_KEYS} == LEGACY_PHYSICS
+    assert physics_of(env_config(old)) == LEGACY_PHYSICS
     assert physics_for_resume(old, run["physics"], overridden=False) == LEGACY_PHYSICS
 
 
