@@ -27,6 +27,11 @@ from interrep_mjx.runs import (TASK_ENVS, TASKS_WITHOUT_DEMOS, build, init_runne
                               physics_for_resume)
 
 
+# train.py flags that set the run's physics: (flag, env config key)
+PHYSICS_FLAGS = (("timestep", "timestep"), ("frame_skip", "frame_skip"), ("solver_iterations", "iterations"),
+                 ("ls_iterations", "ls_iterations"))
+
+
 def parse_args(argv=None) -> argparse.Namespace:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--task", default="grasp", choices=sorted(TASK_ENVS),
@@ -47,6 +52,9 @@ def parse_args(argv=None) -> argparse.Namespace:
     p.add_argument("--seeds", default=None, help="comma list: several seeds in one compiled program")
     p.add_argument("--horizon", type=int, default=None, help="episode length (default: the task's)")
     p.add_argument("--image_size", "--image-size", type=int, default=224)
+    p.add_argument("--timestep", type=float, default=None, help="physics step, s (default: the env's)")
+    p.add_argument("--frame_skip", "--frame-skip", type=int, default=None,
+                   help="physics steps per env step (default: the env's)")
     p.add_argument("--solver_iterations", "--solver-iterations", type=int, default=None,
                    help="physics solver (Newton) iterations per substep (default: the env's)")
     p.add_argument("--ls_iterations", "--ls-iterations", type=int, default=None,
@@ -90,12 +98,12 @@ def parse_args(argv=None) -> argparse.Namespace:
     if args.task in TASKS_WITHOUT_DEMOS:
         args.no_demos = True
     args.physics = physics_defaults(args.task, args.hand)  # recorded in the run: a resume keeps it
-    for flag, key in (("solver_iterations", "iterations"), ("ls_iterations", "ls_iterations")):
+    for flag, key in PHYSICS_FLAGS:
         value = getattr(args, flag)
         if value is None:
             continue
-        if value < 1:
-            p.error(f"--{flag} must be >= 1, got {value}")
+        if value <= 0:
+            p.error(f"--{flag} must be {'> 0' if isinstance(value, float) else '>= 1'}, got {value}")
         if not args.physics:
             p.error(f"--{flag}: the {args.task} task has no MJX solver")
         args.physics[key] = value
@@ -129,7 +137,7 @@ def main(argv=None) -> int:
     primary = jax.process_index() == 0  # writes config, metrics and plots; every process checkpoints
     if args.resume:
         saved = ck.read_config(run_dir)
-        overridden = args.solver_iterations is not None or args.ls_iterations is not None
+        overridden = any(getattr(args, flag) is not None for flag, _ in PHYSICS_FLAGS)
         config["physics"] = physics_for_resume(saved, config["physics"], overridden)
         ck.check_resume(saved, config)
     elif (run_dir / "checkpoints").exists():
