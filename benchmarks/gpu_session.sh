@@ -6,9 +6,9 @@
 #     graphs for while loops) on the 256-world pipeline and its stages, both on this one machine;
 #     outputs in $OUT/a (default) and $OUT/b (variant)
 #   bash benchmarks/gpu_session.sh solver       # the same A/B for two solver settings (names in
-#     benchmarks/physics.py SETTINGS): BASE_SETTING (default: the old default, 2 ms x 5, Newton 4 / ls 8) in
-#     $OUT/a, VARIANT_SETTING (default: today's default) in $OUT/b; both take ~9 min: give the call its full
-#     600 s, or set A_PIPE="" B_PIPE="" for the physics stage alone (~4 min)
+#     benchmarks/physics.py SETTINGS): BASE_SETTING (default: the env default, 2 ms x 5, Newton 4 / ls 8) in
+#     $OUT/a, VARIANT_SETTING (default: 2 x 5 ms, Newton 5 / ls 4) in $OUT/b; both take ~9 min: give the call
+#     its full 600 s, or set A_PIPE="" B_PIPE="" for the physics stage alone (~4 min)
 #   bash benchmarks/gpu_session.sh encoder      # ViT-S/16 fp32 / bf16 / bf16+cuDNN, ResNet-50, InterRep step,
 #     batch 64..4096
 #   bash benchmarks/gpu_session.sh profile      # physics latency vs batch, and a kernel-level trace of the
@@ -23,8 +23,7 @@
 #   bash benchmarks/gpu_session.sh protocol     # the paper's 14.4 M env steps (282 iterations x 256 worlds
 #     x 200 steps), one resumable chunk per call: the run dir comes back as $OUT/run.tar.gz; copy it
 #     into .gpu_run/ (git-excluded) and carry .gpu_run in the next call to continue (the compile
-#     cache, > 16 MiB, cannot come back: each chunk compiles for ~80 s); the run started before the physics
-#     default changed (2 ms x 5) resumes with DEMOS=.cache/demos_embedded_dt2ms.npz, the demos of its physics
+#     cache, > 16 MiB, cannot come back: each chunk compiles for ~80 s); DEMOS=PATH for demos of other physics
 # Needs the carried .whl (mujoco, mujoco-mjx, ...), .cache (processed objects, demos) and .gl (EGL).
 set -u
 jobs="throughput flags solver encoder profile physics mae train compare protocol"
@@ -66,7 +65,7 @@ flags)
   ab "" "${VARIANT_FLAGS:---xla_gpu_enable_command_buffer=FUSION,CUBLAS,CUBLASLT,CUSTOM_CALL,CUDNN,CONDITIONAL,WHILE}" \
      default default ;;
 solver)
-  ab "" "" "${BASE_SETTING:-dt2ms_skip5_newton4_ls8}" "${VARIANT_SETTING:-default}" ;;
+  ab "" "" "${BASE_SETTING:-default}" "${VARIANT_SETTING:-dt5ms_skip2_newton5_ls4}" ;;
 encoder)
   (cd benchmarks && timeout "${T:-300}" python encoder.py --out "$OUT") 2>&1 | quiet | tee "$OUT/encoder.log" ;;
 profile)

@@ -26,8 +26,8 @@ from interrep_mjx.demos.scripted import (LIFTED_BY, ScriptedGrasp, default_param
 from interrep_mjx.envs import make_env
 from interrep_mjx.runs import physics_defaults
 
-# each setting is complete over the solver and the step (the env default changed in Dec 2026: results
-# recorded earlier under "default" are the 2 ms x 5, Newton 4 / ls 8 of "dt2ms_skip5_newton4_ls8")
+# each setting is complete over the solver and the step; "default" is the env's own, the 2 ms x 5,
+# Newton 4 / ls 8 of "dt2ms_skip5_newton4_ls8"
 DT2MS = dict(timestep=0.002, frame_skip=5)
 DT5MS = dict(timestep=0.005, frame_skip=2)
 SETTINGS = {

@@ -83,8 +83,10 @@ def test_demos_record_their_physics_and_other_physics_is_refused(env, demos):
     legacy = env.config.copy_and_resolve_references()
     legacy.update(LEGACY_PHYSICS)
     check_demo_physics(old, legacy, "old.npz")
-    with pytest.raises(SystemExit, match="regenerate"):  # ... are refused under today's default
-        check_demo_physics(old, env.config, "old.npz")
+    longer = legacy.copy_and_resolve_references()
+    longer.update(timestep=0.005, frame_skip=2)
+    with pytest.raises(SystemExit, match="regenerate"):  # ... and refused under any other
+        check_demo_physics(old, longer, "old.npz")
 
 
 def test_bc_loss_falls_and_clone_beats_random(env, demos, vstep):

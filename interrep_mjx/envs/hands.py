@@ -84,12 +84,12 @@ def hand_config() -> ml_collections.ConfigDict:
         num_slots=4,              # convex pieces per object (object pipeline's max_hulls)
         friction=1.0,
         object_mass=-1.0,         # kg; > 0 overrides every object's mass (Allegro protocol: 0.03)
-        timestep=0.005,           # s per physics step; x frame_skip = the 10 ms control step (until
-        frame_skip=2,             # 2026-12-13: 0.002 x 5, Newton 4 / ls 8; docs/design-choices.md)
+        timestep=0.002,           # s per physics step; x frame_skip = the 10 ms control step (2 x 5 ms
+        frame_skip=5,             # is 2.7x faster on CPU but diverges 8x as often in training: design-choices)
         integrator="euler",
         solver="newton",
-        iterations=5,             # see benchmarks/results/physics_*.json and the held-grasp test
-        ls_iterations=4,
+        iterations=4,             # see benchmarks/results/physics_*.json and the held-grasp test
+        ls_iterations=8,
         max_qvel=500.0,           # m/s or rad/s, any dof: above it the physics diverged, the world restarts
         max_contact_points=-1,    # MJX numeric; -1 keeps every candidate contact
         max_geom_pairs=4,         # MJX numeric: per collision group, test only the k closest pairs
