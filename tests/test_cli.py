@@ -44,9 +44,10 @@ def test_run_records_its_physics_and_a_resume_must_match():
     assert run["physics"] == physics_of(default)
     other = train_module.run_config(train_module.parse_args(["--hand", "adroit", "--ls_iterations", "3"]))
     assert env_config(other).ls_iterations == 3 and env_config(other).iterations == default.iterations
-    legacy = train_module.run_config(train_module.parse_args(  # every physics key has its flag
-        ["--timestep", "0.002", "--frame_skip", "5", "--solver_iterations", "4", "--ls_iterations", "8"]))
-    assert physics_of(env_config(legacy)) == LEGACY_PHYSICS
+    longer = train_module.run_config(train_module.parse_args(  # every physics key has its flag
+        ["--timestep", "0.005", "--frame_skip", "2", "--solver_iterations", "5", "--ls_iterations", "4"]))
+    assert physics_of(env_config(longer)) == dict(physics_of(default), timestep=0.005, frame_skip=2, iterations=5,
+                                                   ls_iterations=4) != physics_of(default)
     with pytest.raises(CheckpointMismatch, match="physics: checkpoint"):  # flags that differ from the run's
         check_resume(run, dict(other, physics=physics_for_resume(run, other["physics"], overridden=True)))
     # without flags a resume takes the run's own physics, even where the env defaults changed since
