@@ -13,6 +13,8 @@
 #     batch 64..4096
 #   bash benchmarks/gpu_session.sh profile      # physics latency vs batch, and a kernel-level trace of the
 #     256-world physics step (kernels per step, device busy fraction, top kernels)
+#   bash benchmarks/gpu_session.sh hlo          # the same trace at 1 env step, with XLA's optimized HLO of the
+#     traced program (fusion names match the trace's kernel names) as $OUT/hlo.tar.gz
 #   bash benchmarks/gpu_session.sh physics      # solver settings, object-set size, held-grasp rates
 #   bash benchmarks/gpu_session.sh mae          # MAE pretraining alone (loss curve, log)
 #   bash benchmarks/gpu_session.sh train        # MAE pretraining, then DAPG + InterRep with those weights
@@ -26,7 +28,7 @@
 #     cache, > 16 MiB, cannot come back: each chunk compiles for ~80 s); DEMOS=PATH for demos of other physics
 # Needs the carried .whl (mujoco, mujoco-mjx, ...), .cache (processed objects, demos) and .gl (EGL).
 set -u
-jobs="throughput flags solver encoder profile physics mae train compare protocol"
+jobs="throughput flags solver encoder profile hlo physics mae train compare protocol"
 [ $# -ge 1 ] || { echo "usage: gpu_session.sh JOB... (JOB: $jobs)"; exit 2; }
 for job in "$@"; do  # check every name before spending device time on any
   [[ " $jobs " == *" $job "* ]] || { echo "unknown job $job (jobs: $jobs)"; exit 2; }
@@ -70,6 +72,11 @@ encoder)
   (cd benchmarks && timeout "${T:-300}" python encoder.py --out "$OUT") 2>&1 | quiet | tee "$OUT/encoder.log" ;;
 profile)
   (cd benchmarks && timeout "${T:-400}" python profile_physics.py --out "$OUT") 2>&1 | quiet | tee "$OUT/profile.log" ;;
+hlo)
+  (cd benchmarks && XLA_FLAGS="--xla_dump_to=/tmp/hlo --xla_dump_hlo_as_text --xla_dump_hlo_module_re=jit_run" \
+     timeout "${T:-300}" python profile_physics.py --batches 256 --steps 2 --trace-steps 1 --out "$OUT") 2>&1 | quiet \
+     | tee "$OUT/hlo.log"
+  tar czf "$OUT/hlo.tar.gz" -C /tmp/hlo $(cd /tmp/hlo && ls | grep -e after_optimizations.txt) ;;
 physics)
   (cd benchmarks && timeout "${T:-540}" python physics.py --batches 8192 \
      --settings "${SETTINGS:-stock_newton20_ls50,newton1_ls4,cg4_ls8}" --grasp-settings default,newton1_ls4 \

@@ -22,6 +22,7 @@ import argparse
 import collections
 import gzip
 import json
+import shutil
 import tempfile
 import time
 from pathlib import Path
@@ -110,8 +111,9 @@ def trace_summary(trace: dict, wall_s: float, env_steps: int, top: int = 15) -> 
     return out
 
 
-def traced_run(run, state, steps: int, log_dir: str) -> tuple[float, dict]:
-    """Runs `run` once under jax.profiler (already compiled); (wall s, parsed Perfetto trace)."""
+def traced_run(run, state, log_dir: str, keep: str | None = None) -> tuple[float, dict]:
+    """Runs `run` once under jax.profiler (already compiled); (wall s, parsed Perfetto trace).
+    With `keep` (a folder), the trace file is copied there as profile_trace.json.gz."""
     jax.block_until_ready(run(state))
     with jax.profiler.trace(log_dir, create_perfetto_trace=True):
         t0 = time.perf_counter()
@@ -120,6 +122,9 @@ def traced_run(run, state, steps: int, log_dir: str) -> tuple[float, dict]:
     files = sorted(Path(log_dir).rglob("perfetto_trace.json.gz"))
     if not files:
         raise RuntimeError(f"jax.profiler wrote no perfetto_trace.json.gz under {log_dir}")
+    if keep:
+        Path(keep).mkdir(parents=True, exist_ok=True)
+        shutil.copy(files[-1], Path(keep) / "profile_trace.json.gz")
     with gzip.open(files[-1], "rt") as f:
         return wall, json.load(f)
 
@@ -147,7 +152,7 @@ def main():
     print("latency fit", fit)
     run, state = random_rollout(env, args.trace_batch, args.trace_steps)
     with tempfile.TemporaryDirectory() as log_dir:
-        wall, trace = traced_run(run, state, args.trace_steps, log_dir)
+        wall, trace = traced_run(run, state, log_dir, keep=args.out)
     summary = trace_summary(trace, wall, args.trace_steps)
     summary.update(batch=args.trace_batch, frame_skip=env.config.frame_skip)
     print("trace", json.dumps(summary, indent=1))

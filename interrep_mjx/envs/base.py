@@ -7,7 +7,7 @@ Modelled on MuJoCo Playground: ``reset(rng) -> State`` and
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, Callable
 
 import jax
 import jax.numpy as jnp
@@ -47,12 +47,13 @@ class MjxEnv:
         raise NotImplementedError
 
 
-def step_physics(model: mjx.Model, data: mjx.Data, ctrl: jax.Array, n_substeps: int) -> mjx.Data:
-    """Applies ctrl and runs n_substeps MJX steps (the env's frame skip)."""
+def step_physics(model: mjx.Model, data: mjx.Data, ctrl: jax.Array, n_substeps: int,
+                 step: Callable[[mjx.Model, mjx.Data], mjx.Data] = mjx.step) -> mjx.Data:
+    """Applies ctrl and runs n_substeps physics steps (the env's frame skip) of `step`."""
     data = data.replace(ctrl=ctrl)
 
     def body(d, _):
-        return mjx.step(model, d), None
+        return step(model, d), None
 
     data, _ = jax.lax.scan(body, data, None, length=n_substeps)
     return data

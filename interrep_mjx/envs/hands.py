@@ -20,6 +20,7 @@ import numpy as np
 from mujoco import mjx
 
 from interrep_mjx.assets.pipeline import ObjectAsset
+from interrep_mjx.envs import newton
 from interrep_mjx.envs.base import MjxEnv, State, physics_ok, step_physics
 from interrep_mjx.envs.geometry import distance_to_triangles, inside_convex_pieces
 from interrep_mjx.envs.object_bank import ObjectBank
@@ -90,6 +91,7 @@ def hand_config() -> ml_collections.ConfigDict:
         solver="newton",
         iterations=4,             # see benchmarks/results/physics_*.json and the held-grasp test
         ls_iterations=8,
+        newton_impl="mjx",        # "gemm": envs/newton.py, the same solve with force and Hessian in one product
         max_qvel=500.0,           # m/s or rad/s, any dof: above it the physics diverged, the world restarts
         max_contact_points=-1,    # MJX numeric; -1 keeps every candidate contact
         max_geom_pairs=4,         # MJX numeric: per collision group, test only the k closest pairs
@@ -123,6 +125,8 @@ class HandObjectEnv(MjxEnv):
         hand = hand_spec(cfg.hand)
         if cfg.solver not in SOLVERS:
             raise ValueError(f"unknown solver {cfg.solver!r}; have {sorted(SOLVERS)}")
+        if cfg.newton_impl not in newton.STEPS:
+            raise ValueError(f"unknown newton_impl {cfg.newton_impl!r}; have {sorted(newton.STEPS)}")
         if cfg.integrator not in INTEGRATORS:
             raise ValueError(f"unknown integrator {cfg.integrator!r}; have {sorted(INTEGRATORS)}")
         if cfg.object_mass > 0:
@@ -212,7 +216,7 @@ class HandObjectEnv(MjxEnv):
         info = state.info
         model = self._world_model(info)
         ctrl = self._ctrl_mid + jnp.clip(action, -1.0, 1.0) * self._ctrl_half
-        data = step_physics(model, state.data, ctrl, cfg.frame_skip)
+        data = step_physics(model, state.data, ctrl, cfg.frame_skip, newton.STEPS[cfg.newton_impl])
         ok = physics_ok(data, cfg.max_qvel)
         data = jax.lax.cond(ok, lambda d: d, lambda d: self._restart(d, info), data)
         pos, _ = self._object_pose(data)
