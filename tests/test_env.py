@@ -8,11 +8,13 @@ import jax.numpy as jnp
 import mujoco
 import numpy as np
 import pytest
+from mujoco.mjx._src import solver as mjx_solver
 
 from conftest import batch
+from interrep_mjx.assets import default_objects
 from interrep_mjx.demos.scripted import (LIFTED_BY, ScriptedGrasp, default_params, held_after_lift,
                                          object_heights, rollout)
-from interrep_mjx.envs import make_env
+from interrep_mjx.envs import make_env, newton
 from interrep_mjx.envs.base import physics_ok
 from interrep_mjx.platform import cpu_pin_needed
 
@@ -30,6 +32,8 @@ def test_physics_options_reach_the_model(objects):
         0.004, mujoco.mjtIntegrator.mjINT_IMPLICITFAST, 6, 3)
     with pytest.raises(ValueError, match="unknown integrator 'rk5'"):
         make_env("adroit_grasp", objects, dict(num_slots=2, integrator="rk5"))
+    with pytest.raises(ValueError, match="unknown newton_impl 'lu'"):
+        make_env("adroit_grasp", objects, dict(num_slots=2, newton_impl="lu"))
 
 
 def test_reset_distribution(env, vreset):
@@ -137,6 +141,28 @@ def test_closed_grasp_holds_object_200_steps(env, scripted):
     # the scripted grasp is not perfect (some worlds drop the ball), but under the env's
     # solver settings a closed grasp must hold a 0.5 kg object in several worlds
     assert held.sum() >= 2, (lifted, z[LIFTED_BY:LIFTED_BY + 200].min(axis=0))
+
+
+def test_gemm_newton_solve_matches_mjx_on_held_grasps(env, scripted):
+    """envs/newton.py (the default solve) and MJX's Newton solver on the same problems: the
+    held-grasp states, with contacts, friction loss and joint limits, give the same
+    accelerations and constraint forces to fp32 rounding."""
+    final, _ = scripted
+    ids, data = final.info["object_id"], final.data
+    on_worlds = lambda solve: jax.jit(jax.vmap(lambda i, d: solve(env.bank.model(i), d)))(ids, data)
+    ours, mjx_own = on_worlds(newton.solve), on_worlds(mjx_solver.solve)
+    touching = np.asarray((data._impl.contact.dist < 0).sum(-1))
+    assert (touching >= 3).all(), touching  # the fingers hold the object
+    constrained = np.abs(np.asarray(mjx_own.qacc - data.qacc_smooth)).max(-1)
+    assert (constrained > 1.0).all(), constrained  # the constraints change the solution
+    for key in ("qacc", "qfrc_constraint"):
+        a, b = np.asarray(getattr(ours, key)), np.asarray(getattr(mjx_own, key))
+        np.testing.assert_allclose(a, b, rtol=1e-4, atol=1e-4 * np.abs(b).max(), err_msg=key)
+    a, b = np.asarray(ours._impl.efc_force), np.asarray(mjx_own._impl.efc_force)
+    np.testing.assert_allclose(a, b, rtol=1e-4, atol=1e-4 * np.abs(b).max())
+    assert newton.covers(env.bank.model(ids[0]))
+    cg = make_env("adroit_grasp", default_objects(names=["sphere_medium"]), dict(num_slots=2, solver="cg"))
+    assert not newton.covers(cg.bank.model(jnp.int32(0)))  # other solvers step with mjx.step
 
 
 def test_reward_terms_and_success_counter(env, scripted):

@@ -91,7 +91,7 @@ def hand_config() -> ml_collections.ConfigDict:
         solver="newton",
         iterations=4,             # see benchmarks/results/physics_*.json and the held-grasp test
         ls_iterations=8,
-        newton_impl="mjx",        # "gemm": envs/newton.py, the same solve with force and Hessian in one product
+        newton_impl="gemm",       # envs/newton.py: MJX's Newton solve, force and Hessian in one product ("mjx": MJX's own)
         max_qvel=500.0,           # m/s or rad/s, any dof: above it the physics diverged, the world restarts
         max_contact_points=-1,    # MJX numeric; -1 keeps every candidate contact
         max_geom_pairs=4,         # MJX numeric: per collision group, test only the k closest pairs
