@@ -9,6 +9,7 @@
 #     benchmarks/physics.py SETTINGS): BASE_SETTING (default: the env default, 2 ms x 5, Newton 4 / ls 8) in
 #     $OUT/a, VARIANT_SETTING (default: 2 x 5 ms, Newton 5 / ls 4) in $OUT/b; both take ~9 min: give the call
 #     its full 600 s, or set A_PIPE="" B_PIPE="" for the physics stage alone (~4 min)
+#     (BASE_SETTING=default_mjx_newton VARIANT_SETTING=default: MJX's own Newton solve against envs/newton.py's)
 #   bash benchmarks/gpu_session.sh encoder      # ViT-S/16 fp32 / bf16 / bf16+cuDNN, ResNet-50, InterRep step,
 #     batch 64..4096
 #   bash benchmarks/gpu_session.sh profile      # physics latency vs batch, and a kernel-level trace of the

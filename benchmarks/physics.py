@@ -32,8 +32,8 @@ DT2MS = dict(timestep=0.002, frame_skip=5)
 DT5MS = dict(timestep=0.005, frame_skip=2)
 SETTINGS = {
     "default": physics_defaults("grasp", "adroit"),  # the env's own (interrep_mjx/envs/hands.py)
-    # the same physics with the solve of interrep_mjx/envs/newton.py (force and Hessian in one product)
-    "default_gemm": dict(physics_defaults("grasp", "adroit"), newton_impl="gemm"),
+    # the default physics with MJX's own Newton solve in place of interrep_mjx/envs/newton.py's
+    "default_mjx_newton": dict(physics_defaults("grasp", "adroit"), newton_impl="mjx"),
     "dt2ms_skip5_newton4_ls8": dict(solver="newton", iterations=4, ls_iterations=8, **DT2MS),
     "stock_newton20_ls50": dict(solver="newton", iterations=20, ls_iterations=50, **DT2MS),
     "newton3_ls8": dict(solver="newton", iterations=3, ls_iterations=8, **DT2MS),
