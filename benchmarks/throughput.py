@@ -152,7 +152,7 @@ def main():
     gpu = info["platform"] == "gpu"
     env = make_env("adroit_grasp", default_objects(), dict(horizon=args.horizon, **SETTINGS[args.setting]))
     res = dict(device=info, image=args.image, horizon=args.horizon, objects=list(env.bank.names),
-               setting=dict(name=args.setting, **SETTINGS[args.setting]))
+               setting=dict(SETTINGS[args.setting], name=args.setting, newton_impl=env.config.newton_impl))
     save = lambda: _common.write_json(f"throughput_{_common.tag(info)}.json", res, args.out)
     pipe_envs = [int(v) for v in args.pipeline_envs.split(",") if v]  # "" -> the physics stage alone
     batches = sorted({int(b) for b in args.batches.split(",")} | set(pipe_envs))
