@@ -106,18 +106,18 @@ def test_bc_loss_falls_and_clone_beats_random(env, demos, vstep):
     losses = np.asarray(losses)
     assert losses[-1] < 0.5 * losses[0], losses
 
-    # both policies start where two of the demos started (same object, placement and yaw)
-    pick = np.arange(2) % len(d)
+    # both policies start where each demo started (same object, placement and yaw)
+    pick = np.arange(len(d))
     q0 = jnp.asarray(d.qpos[pick, 0])
     yaw = 2 * jnp.arctan2(q0[:, obj.stop + 3], q0[:, obj.stop])   # object quat (w, 0, 0, z)
-    starts = jax.jit(jax.vmap(env.reset_to))(jax.random.split(jax.random.PRNGKey(3), 2),
+    starts = jax.jit(jax.vmap(env.reset_to))(jax.random.split(jax.random.PRNGKey(3), len(pick)),
                                              jnp.asarray(d.object_id[pick]), q0[:, obj][:, :2], yaw)
     np.testing.assert_allclose(np.asarray(starts.data.qpos), np.asarray(q0), atol=1e-5)
 
-    def episode_return(p):  # deterministic policy, 2 worlds, the fixture's compiled step
+    def episode_return(p):  # deterministic policy, one world per demo, the fixture's compiled step
         act = jax.jit(lambda pro, vis: action_dist(fns.nets, p, norm, pro, vis)[0])
         state = starts
-        total = np.zeros(2)
+        total = np.zeros(len(pick))
         for _ in range(env.horizon):
             state = vstep(state, act(state.obs["f_pro"], state.data.qpos[:, obj]))
             total += np.asarray(state.reward)
