@@ -11,6 +11,9 @@ product J^T [D * active * J | f] (nv, nv + 1), at full fp32 precision (MJX's Hes
 runs at the GPU's default TF32 there).
 
 Models this module does not cover (other solvers or cones, RK4) step with plain ``mjx.step``.
+The line search, the solver context and the cost scaling are MJX's own (``mujoco.mjx._src.solver``,
+a private module; written against mujoco-mjx 3.17, and tests/test_env.py compares this solve
+with MJX's on every run).
 """
 
 from __future__ import annotations
@@ -72,7 +75,7 @@ def _cost(m: mjx.Model, d: mjx.Data, qacc: jax.Array) -> jax.Array:
 
 
 def _update(m: mjx.Model, d: mjx.Data, ctx: mjx_solver.Context) -> mjx_solver.Context:
-    """Force, cost, gradient and Newton direction M^-1-preconditioned by H at ctx.qacc."""
+    """Constraint force, cost, gradient g and the Newton step H^-1 g at ctx.qacc."""
     J = d._impl.efc_J
     active, force, cost = _constraint(m, d, ctx.Jaref)
     rhs = jnp.concatenate([(d._impl.efc_D * active)[:, None] * J, force[:, None]], axis=1)
