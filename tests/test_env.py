@@ -11,7 +11,6 @@ import pytest
 from mujoco.mjx._src import solver as mjx_solver
 
 from conftest import batch
-from interrep_mjx.assets import default_objects
 from interrep_mjx.demos.scripted import (LIFTED_BY, ScriptedGrasp, default_params, held_after_lift,
                                          object_heights, rollout)
 from interrep_mjx.envs import make_env, newton
@@ -143,7 +142,7 @@ def test_closed_grasp_holds_object_200_steps(env, scripted):
     assert held.sum() >= 2, (lifted, z[LIFTED_BY:LIFTED_BY + 200].min(axis=0))
 
 
-def test_gemm_newton_solve_matches_mjx_on_held_grasps(env, scripted):
+def test_gemm_newton_solve_matches_mjx_on_held_grasps(objects, env, scripted):
     """envs/newton.py (the default solve) and MJX's Newton solver on the same problems: the
     held-grasp states, with contacts, friction loss and joint limits, give the same
     accelerations and constraint forces to fp32 rounding."""
@@ -161,7 +160,7 @@ def test_gemm_newton_solve_matches_mjx_on_held_grasps(env, scripted):
     a, b = np.asarray(ours._impl.efc_force), np.asarray(mjx_own._impl.efc_force)
     np.testing.assert_allclose(a, b, rtol=1e-4, atol=1e-4 * np.abs(b).max())
     assert newton.covers(env.bank.model(ids[0]))
-    cg = make_env("adroit_grasp", default_objects(names=["sphere_medium"]), dict(num_slots=2, solver="cg"))
+    cg = make_env("adroit_grasp", objects, dict(num_slots=2, solver="cg"))
     assert not newton.covers(cg.bank.model(jnp.int32(0)))  # other solvers step with mjx.step
 
 
