@@ -26,7 +26,8 @@
 #   bash benchmarks/gpu_session.sh protocol     # the paper's 14.4 M env steps (282 iterations x 256 worlds
 #     x 200 steps), one resumable chunk per call: the run dir comes back as $OUT/run.tar.gz; copy it
 #     into .gpu_run/ (git-excluded) and carry .gpu_run in the next call to continue (the compile
-#     cache, > 16 MiB, cannot come back: each chunk compiles for ~80 s); DEMOS=PATH for demos of other physics
+#     cache, > 16 MiB, cannot come back: a chunk on a fresh machine compiles for ~80 s, one on the machine
+#     still warm from the last chunk reuses .gpu_live/); DEMOS=PATH for demos of other physics
 # Needs the carried .whl (mujoco, mujoco-mjx, ...), .cache (processed objects, demos) and .gl (EGL).
 set -u
 jobs="throughput flags solver encoder profile hlo physics mae train compare protocol"
@@ -56,7 +57,7 @@ ab() {  # ab FLAGS_A FLAGS_B SETTING_A SETTING_B: the 256-world pipeline and its
 }
 adroit_train() {  # adroit_train ENCODER ITERS MINUTES TIMEOUT [more train.py flags]: DAPG + InterRep, 256 worlds
   timeout "$4" python train.py --hand adroit --num_envs "${TRAIN_ENVS:-256}" --iters "$2" --max_minutes "$3" \
-     --checkpoint_every 5 --encoder "$1" --demos "${DEMOS:-.cache/demos_embedded.npz}" --out /tmp/run "${@:5}" \
+     --checkpoint_every 5 --encoder "$1" --demos "${DEMOS:-.cache/demos_embedded.npz}" --out "${RUN_DIR:-/tmp/run}" "${@:5}" \
      2>&1 | quiet | tee "$OUT/train.log"
 }
 for job in "$@"; do
@@ -106,12 +107,22 @@ compare)
   tail -n 4 /tmp/runs/*.log
   tar czf "$OUT/compare_runs.tar.gz" -C /tmp/runs --exclude=checkpoints . ;;
 protocol)
-  mkdir -p /tmp/run
-  [ -f .gpu_run/run.tar.gz ] && tar xzf .gpu_run/run.tar.gz -C /tmp/run
-  resume=(); [ -d /tmp/run/checkpoints ] && resume=(--resume)
-  adroit_train "${ENCODER:-random}" "${ITERS:-282}" "${TRAIN_MIN:-7.8}" \
-     "${T_TRAIN:-560}" "${resume[@]}"
-  tar czf "$OUT/run.tar.gz" -C /tmp/run . ;;
+  # On a warm machine .gpu_live/ (git-ignored, not carried) still holds the last chunk's run dir and compile
+  # cache: the run continues from whichever of it and the carried tarball has more iterations, and skips
+  # the ~80 s compile.
+  mkdir -p .gpu_live/run
+  iters() { if [ -f "$1" ]; then wc -l < "$1"; else echo 0; fi; }
+  if [ -f .gpu_run/run.tar.gz ]; then
+    rm -rf /tmp/carried && mkdir -p /tmp/carried && tar xzf .gpu_run/run.tar.gz -C /tmp/carried
+    if [ "$(iters /tmp/carried/metrics.jsonl)" -gt "$(iters .gpu_live/run/metrics.jsonl)" ]; then
+      rm -rf .gpu_live/run && mv /tmp/carried .gpu_live/run
+    fi
+  fi
+  echo "protocol: continuing from $(iters .gpu_live/run/metrics.jsonl) iterations"
+  resume=(); [ -d .gpu_live/run/checkpoints ] && resume=(--resume)
+  RUN_DIR=$PWD/.gpu_live/run INTERREP_MJX_JAX_CACHE=$PWD/.gpu_live/jax adroit_train "${ENCODER:-random}" \
+     "${ITERS:-282}" "${TRAIN_MIN:-8.9}" "${T_TRAIN:-575}" "${resume[@]}"
+  tar czf "$OUT/run.tar.gz" -C .gpu_live/run . ;;
 esac
 done
 true
