@@ -4,9 +4,6 @@
 import os
 
 os.environ.setdefault("JAX_DEFAULT_MATMUL_PRECISION", "highest")
-# CPU compile time dominates the suite (MJX programs): LLVM opt level 0 compiles ~1/3 faster,
-# and the tests' short rollouts do not mind slower code
-os.environ.setdefault("XLA_FLAGS", "--xla_backend_optimization_level=0")
 os.environ.setdefault("MUJOCO_GL", "osmesa")
 # pytest-xdist worker gwN pins itself to the N-th core (each process runs on one core)
 if "PYTEST_XDIST_WORKER" in os.environ:
@@ -18,10 +15,14 @@ import jax  # noqa: E402
 from interrep_mjx.platform import enable_compilation_cache  # noqa: E402
 
 enable_compilation_cache()
+from pathlib import Path  # noqa: E402
+
 import jax.numpy as jnp  # noqa: E402
 import pytest  # noqa: E402
+from filelock import FileLock  # noqa: E402
 
 from interrep_mjx.assets import default_objects  # noqa: E402
+from interrep_mjx.demos.dataset import load_demos, save_demos  # noqa: E402
 from interrep_mjx.demos.generate import generate_demos  # noqa: E402
 from interrep_mjx.envs import make_env  # noqa: E402
 
@@ -60,6 +61,19 @@ def batch(tree, n):
 
 
 @pytest.fixture(scope="session")
-def demos(env):
-    # 3 candidates x 2 objects = 6 worlds of 320 steps: the program test_env compiled
-    return generate_demos(env, jax.random.PRNGKey(0), candidates=3, keep=3, steps=320, verbose=False)
+def run_dir(tmp_path_factory, worker_id: str) -> Path:
+    """A folder every pytest-xdist worker of this run shares (the run's own base temp without xdist)."""
+    base = tmp_path_factory.getbasetemp()
+    return base if worker_id == "master" else base.parent
+
+
+@pytest.fixture(scope="session")
+def demos(env, run_dir):
+    """3 candidates x 2 objects = 6 worlds of 320 steps (the program test_env compiled), generated
+    once per run: the first worker to need them writes the file, the others wait and read it."""
+    path = run_dir / "demos.npz"
+    with FileLock(f"{path}.lock"):
+        if not path.is_file():
+            save_demos(path, generate_demos(env, jax.random.PRNGKey(0), candidates=3, keep=3, steps=320,
+                                            verbose=False))
+    return load_demos(path)
