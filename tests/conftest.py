@@ -46,6 +46,7 @@ def allegro_env():
     return make_env("allegro_grasp", default_objects(names=TEST_OBJECTS), dict(num_slots=2))
 
 
+# the tests batch 3 worlds (objects 0, 1, 0 where it matters): one compiled vstep / vreset for all
 @pytest.fixture(scope="session")
 def vstep(env):
     return jax.jit(jax.vmap(env.step))

@@ -58,13 +58,13 @@ def test_random_object_ids_cover_the_set(env):
 
 
 def test_physics_moves_under_actions(env, vreset, vstep):
-    s = vreset(jax.random.split(jax.random.PRNGKey(0), 2), jnp.zeros(2, jnp.int32))
-    a = jnp.zeros((2, env.action_size)).at[0, 2].set(1.0).at[1, 2].set(-1.0)  # ARTz forward / back
+    s = vreset(jax.random.split(jax.random.PRNGKey(0), 3), jnp.zeros(3, jnp.int32))
+    a = jnp.zeros((3, env.action_size)).at[0, 2].set(1.0).at[1, 2].set(-1.0)  # ARTz forward / back / still
     for _ in range(10):
         s = vstep(s, a)
     palm_y = np.asarray(s.obs["fingertips"][:, -1, 1])
     assert palm_y[0] - palm_y[1] > 0.1, palm_y  # hands 10+ cm apart after 0.1 s
-    assert np.asarray(s.info["step"]).tolist() == [10, 10]
+    assert np.asarray(s.info["step"]).tolist() == [10, 10, 10]
 
 
 def test_vmap_equals_single_world(env, vreset, vstep):
@@ -80,12 +80,12 @@ def test_vmap_equals_single_world(env, vreset, vstep):
 
 def test_each_world_gets_its_own_object(env, vreset, vstep):
     """Sphere and box differ in the physics: a box rests on 4 table contacts, a sphere on fewer."""
-    s = vreset(jax.random.split(jax.random.PRNGKey(6), 4), jnp.array([0, 1, 0, 1]))
-    a = jnp.zeros((4, env.action_size)).at[:, 1].set(1.0)  # lift the arm out of the way
+    s = vreset(jax.random.split(jax.random.PRNGKey(6), 3), jnp.array([0, 1, 0]))
+    a = jnp.zeros((3, env.action_size)).at[:, 1].set(1.0)  # lift the arm out of the way
     for _ in range(5):
         s = vstep(s, a)
     n = np.asarray(s.metrics["contacts_active"])
-    assert n[1] == n[3] == 4 and n[0] < 4 and n[2] < 4, n
+    assert n[1] == 4 and n[0] < 4 and n[2] < 4, n
     # and the surface distance of one probe point differs by the object's shape
     probe = jnp.array([[0.0, 0.0, 0.07]])  # 1 cm above the sphere (6 cm), 3 cm above the box (4 cm)
     d = [float(env.surface_distance(probe + s.obs["object_pos"][i] * jnp.array([1, 1, 0]),
@@ -105,20 +105,20 @@ def test_physics_ok_needs_finite_state_and_bounded_speed():
 
 @pytest.mark.parametrize("bad_qvel", [np.nan, 1.0e4])  # non-finite, and finite but diverging
 def test_broken_world_is_reset_others_untouched(env, vreset, vstep, bad_qvel):
-    s = vreset(jax.random.split(jax.random.PRNGKey(7), 2), jnp.array([0, 1]))
-    a = jnp.zeros((2, env.action_size))
+    s = vreset(jax.random.split(jax.random.PRNGKey(7), 3), jnp.array([0, 1, 0]))
+    a = jnp.zeros((3, env.action_size))
     clean = vstep(s, a)
     bad = s.replace(data=s.data.replace(qvel=s.data.qvel.at[1, 3].set(bad_qvel)))
     out = vstep(bad, a)
-    assert np.asarray(out.metrics["physics_reset"]).tolist() == [0.0, 1.0]
-    assert np.asarray(out.done).tolist() == [0.0, 1.0]
+    assert np.asarray(out.metrics["physics_reset"]).tolist() == [0.0, 1.0, 0.0]
+    assert np.asarray(out.done).tolist() == [0.0, 1.0, 0.0]
     assert np.isfinite(np.asarray(out.data.qpos)).all() and np.isfinite(np.asarray(out.obs["state"])).all()
     np.testing.assert_array_equal(np.asarray(out.data.qpos[1]), np.asarray(s.info["qpos_start"][1]))
-    np.testing.assert_array_equal(np.asarray(out.data.qpos[0]), np.asarray(clean.data.qpos[0]))
+    np.testing.assert_array_equal(np.asarray(out.data.qpos[::2]), np.asarray(clean.data.qpos[::2]))
     # the restarted world steps on normally
     again = vstep(out, a)
     assert np.isfinite(np.asarray(again.data.qpos)).all()
-    assert np.asarray(again.metrics["physics_reset"]).tolist() == [0.0, 0.0]
+    assert np.asarray(again.metrics["physics_reset"]).tolist() == [0.0, 0.0, 0.0]
 
 
 @pytest.fixture(scope="module")
@@ -189,8 +189,8 @@ def test_geom_pair_cap_saturation_is_reported(env, scripted, vreset, vstep):
     held = held_after_lift(env, traj)
     over = np.asarray(final.metrics["geom_pairs_overflow"])
     assert held.any() and (over[held] == 1.0).all(), (held, over)
-    state = vreset(jax.random.split(jax.random.PRNGKey(0), 2), jnp.array([0, 1]))
-    state = vstep(state, jnp.zeros((2, env.action_size)))
+    state = vreset(jax.random.split(jax.random.PRNGKey(0), 3), jnp.array([0, 1, 0]))
+    state = vstep(state, jnp.zeros((3, env.action_size)))
     assert (np.asarray(state.metrics["geom_pairs_overflow"]) == 0.0).all()
 
 

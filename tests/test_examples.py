@@ -1,4 +1,5 @@
-"""Every example runs (tiny sizes, the test objects: compiled programs are shared with the other tests)."""
+"""Every example runs (tiny sizes, the test objects and 3 worlds as in test_env and test_render: the
+step and render programs are the ones those tests compiled)."""
 
 import sys
 from pathlib import Path
@@ -15,21 +16,21 @@ SMALL = ["--objects", ",".join(TEST_OBJECTS), "--num-slots", "2"]
 def test_random_rollout_video(tmp_path):
     import random_rollout_video
     out = tmp_path / "r.gif"
-    state = random_rollout_video.main(SMALL + ["--worlds", "2", "--steps", "4", "--size", "32", "--out", str(out)])
+    state = random_rollout_video.main(SMALL + ["--worlds", "3", "--steps", "4", "--size", "32", "--out", str(out)])
     assert out.stat().st_size > 0 and np.isfinite(np.asarray(state.reward)).all()
 
 
 def test_render_batch_grid(tmp_path):
     import render_batch_grid
     out = tmp_path / "g.png"
-    label = render_batch_grid.main(SMALL + ["--worlds", "2", "--size", "48", "--out", str(out)])
+    label = render_batch_grid.main(SMALL + ["--worlds", "3", "--size", "48", "--out", str(out)])
     assert out.is_file() and (np.asarray(label) == 1).any()
 
 
 def test_features_example():
     import features_interrep_vs_mvpglo
-    feats, visible = features_interrep_vs_mvpglo.main(SMALL + ["--worlds", "2", "--size", "48", "--encoder", "random"])
-    assert feats["interrep"].shape == feats["mvp_glo"].shape == (2, 384)
+    feats, visible = features_interrep_vs_mvpglo.main(SMALL + ["--worlds", "3", "--size", "48", "--encoder", "random"])
+    assert feats["interrep"].shape == feats["mvp_glo"].shape == (3, 384)
     # where hand and object are both visible InterRep pools local patches, not the global token
     for i in np.flatnonzero(visible):
         assert not np.allclose(feats["interrep"][i], feats["mvp_glo"][i])

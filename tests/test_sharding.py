@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-FAST = "--xla_backend_optimization_level=0"  # as conftest: faster CPU compiles
+FAST = "--xla_backend_optimization_level=0"  # these short subprocess runs are compile-bound: compile faster
 
 SCRIPT = textwrap.dedent("""
     import interrep_mjx, jax, numpy as np
