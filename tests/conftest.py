@@ -27,6 +27,16 @@ from interrep_mjx.demos.generate import generate_demos  # noqa: E402
 from interrep_mjx.envs import make_env  # noqa: E402
 
 TEST_OBJECTS = ("sphere_medium", "box_small")
+# The files with the most CPU time on an empty compile cache, longest first
+# (benchmarks/results/ci_suite_cold_cpu.log). The README's command passes --no-loadscope-reorder,
+# so pytest-xdist hands files out in this order instead of by test count: the long files start
+# first and the two workers finish close together.
+LONGEST_FIRST = ("test_tasks.py", "test_env.py", "test_examples.py", "test_demos.py", "test_experiments.py")
+
+
+def pytest_collection_modifyitems(items: list) -> None:
+    rank = {name: i for i, name in enumerate(LONGEST_FIRST)}
+    items.sort(key=lambda item: rank.get(item.path.name, len(rank)))  # stable: the rest keep their order
 
 
 @pytest.fixture(scope="session")

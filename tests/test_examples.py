@@ -16,7 +16,7 @@ SMALL = ["--objects", ",".join(TEST_OBJECTS), "--num-slots", "2"]
 def test_random_rollout_video(tmp_path):
     import random_rollout_video
     out = tmp_path / "r.gif"
-    state = random_rollout_video.main(SMALL + ["--worlds", "3", "--steps", "4", "--size", "32", "--out", str(out)])
+    state = random_rollout_video.main(SMALL + ["--worlds", "3", "--steps", "4", "--size", "48", "--out", str(out)])
     assert out.stat().st_size > 0 and np.isfinite(np.asarray(state.reward)).all()
 
 
