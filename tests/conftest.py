@@ -80,8 +80,8 @@ def run_dir(tmp_path_factory, worker_id: str) -> Path:
 
 @pytest.fixture(scope="session")
 def demos(env, run_dir):
-    """3 candidates x 2 objects = 6 worlds of 320 steps (the program test_env compiled), generated
-    once per run: the first worker to need them writes the file, the others wait and read it."""
+    """3 candidates x 2 objects = 6 worlds of 320 steps, generated once per run: the first worker
+    to need them writes the file, the others wait and read it."""
     path = run_dir / "demos.npz"
     with FileLock(f"{path}.lock"):
         if not path.is_file():

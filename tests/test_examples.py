@@ -1,5 +1,5 @@
-"""Every example runs (tiny sizes, the test objects and 3 worlds as in test_env and test_render: the
-step and render programs are the ones those tests compiled)."""
+"""Every example runs (tiny sizes; the test objects, 3 worlds and 48 px as in test_env and test_render,
+so the compile cache can serve their step and render programs)."""
 
 import sys
 from pathlib import Path
