@@ -2,6 +2,7 @@
 (jaxlib's batched LAPACK deadlock, see interrep_mjx/platform.py) before jax starts."""
 
 import os
+from pathlib import Path
 
 os.environ.setdefault("JAX_DEFAULT_MATMUL_PRECISION", "highest")
 os.environ.setdefault("MUJOCO_GL", "osmesa")
@@ -15,8 +16,6 @@ import jax  # noqa: E402
 from interrep_mjx.platform import enable_compilation_cache  # noqa: E402
 
 enable_compilation_cache()
-from pathlib import Path  # noqa: E402
-
 import jax.numpy as jnp  # noqa: E402
 import pytest  # noqa: E402
 from filelock import FileLock  # noqa: E402
@@ -72,17 +71,17 @@ def batch(tree, n):
 
 
 @pytest.fixture(scope="session")
-def run_dir(tmp_path_factory, worker_id: str) -> Path:
+def shared_tmp(tmp_path_factory, worker_id: str) -> Path:
     """A folder every pytest-xdist worker of this run shares (the run's own base temp without xdist)."""
     base = tmp_path_factory.getbasetemp()
     return base if worker_id == "master" else base.parent
 
 
 @pytest.fixture(scope="session")
-def demos(env, run_dir):
+def demos(env, shared_tmp):
     """3 candidates x 2 objects = 6 worlds of 320 steps, generated once per run: the first worker
     to need them writes the file, the others wait and read it."""
-    path = run_dir / "demos.npz"
+    path = shared_tmp / "demos.npz"
     with FileLock(f"{path}.lock"):
         if not path.is_file():
             save_demos(path, generate_demos(env, jax.random.PRNGKey(0), candidates=3, keep=3, steps=320,
