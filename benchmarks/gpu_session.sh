@@ -23,11 +23,13 @@
 #   bash benchmarks/gpu_session.sh compare      # InterRep vs MvpGlo on Allegro grasping and drawer opening,
 #     four train.py processes side by side on the one GPU (their compiles overlap on the CPU cores);
 #     run dirs (less checkpoints) come back as $OUT/compare_runs.tar.gz
-#   bash benchmarks/gpu_session.sh protocol     # the paper's 14.4 M env steps (282 iterations x 256 worlds
-#     x 200 steps), one resumable chunk per call: the run dir comes back as $OUT/run.tar.gz; copy it
-#     into .gpu_run/ (git-excluded) and carry .gpu_run in the next call to continue (the compile
-#     cache, > 16 MiB, cannot come back: a chunk on a fresh machine compiles for ~80 s, one on the machine
-#     still warm from the last chunk reuses .gpu_live/); DEMOS=PATH for demos of other physics
+#   bash benchmarks/gpu_session.sh protocol     # the paper's 14.4 M env steps (by default 141 iterations x 512
+#     worlds x 200 steps; TRAIN_ENVS=256 gives 282 x 256), one resumable chunk per call. The run's state lives in
+#     the repo, in $PROTOCOL_DIR (default benchmarks/results/protocol_512w): demos.npz (its demos) and
+#     run.tar.gz (config, metrics and the latest checkpoint), so a chunk continues from the last one in any
+#     later session; the updated run.tar.gz comes back in $OUT: copy it over the tracked one and commit. The
+#     compile cache (> 16 MiB) cannot come back: a chunk on a fresh machine compiles for ~80-120 s, one on the
+#     machine still warm from the last chunk reuses .gpu_live/
 # Needs the carried .whl (mujoco, mujoco-mjx, ...), .cache (processed objects, demos) and .gl (EGL).
 set -u
 jobs="throughput flags solver encoder profile hlo physics mae train compare protocol"
@@ -108,20 +110,21 @@ compare)
   tar czf "$OUT/compare_runs.tar.gz" -C /tmp/runs --exclude=checkpoints . ;;
 protocol)
   # On a warm machine .gpu_live/ (git-ignored, not carried) still holds the last chunk's run dir and compile
-  # cache: the run continues from whichever of it and the carried tarball has more iterations, and skips
-  # the ~80 s compile.
+  # cache: the run continues from whichever of it and the tracked tarball has more iterations.
+  pdir=${PROTOCOL_DIR:-benchmarks/results/protocol_512w}; envs=${TRAIN_ENVS:-512}
   mkdir -p .gpu_live/run
   iters() { if [ -f "$1" ]; then wc -l < "$1"; else echo 0; fi; }
-  if [ -f .gpu_run/run.tar.gz ]; then
-    rm -rf /tmp/carried && mkdir -p /tmp/carried && tar xzf .gpu_run/run.tar.gz -C /tmp/carried
+  if [ -f "$pdir/run.tar.gz" ]; then
+    rm -rf /tmp/carried && mkdir -p /tmp/carried && tar xzf "$pdir/run.tar.gz" -C /tmp/carried
     if [ "$(iters /tmp/carried/metrics.jsonl)" -gt "$(iters .gpu_live/run/metrics.jsonl)" ]; then
       rm -rf .gpu_live/run && mv /tmp/carried .gpu_live/run
     fi
   fi
-  echo "protocol: continuing from $(iters .gpu_live/run/metrics.jsonl) iterations"
+  echo "protocol: $envs worlds, continuing from $(iters .gpu_live/run/metrics.jsonl) iterations"
   resume=(); [ -d .gpu_live/run/checkpoints ] && resume=(--resume)
-  RUN_DIR=$PWD/.gpu_live/run INTERREP_MJX_JAX_CACHE=$PWD/.gpu_live/jax adroit_train "${ENCODER:-random}" \
-     "${ITERS:-282}" "${TRAIN_MIN:-8.9}" "${T_TRAIN:-575}" "${resume[@]}"
+  TRAIN_ENVS=$envs DEMOS=${DEMOS:-$pdir/demos.npz} RUN_DIR=$PWD/.gpu_live/run INTERREP_MJX_JAX_CACHE=$PWD/.gpu_live/jax \
+     adroit_train "${ENCODER:-random}" "${ITERS:-$(( (14400000 + envs * 200 - 1) / (envs * 200) ))}" \
+     "${TRAIN_MIN:-8.9}" "${T_TRAIN:-575}" "${resume[@]}"
   tar czf "$OUT/run.tar.gz" -C .gpu_live/run . ;;
 esac
 done

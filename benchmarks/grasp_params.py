@@ -16,7 +16,7 @@ import jax
 import jax.numpy as jnp
 
 from interrep_mjx.assets import default_objects
-from interrep_mjx.demos.scripted import GraspParams, ScriptedGrasp, held_after_lift, rollout
+from interrep_mjx.demos.scripted import GraspParams, held_after_lift, jit_rollout
 from interrep_mjx.envs import make_env
 
 OFFSETS = ((-0.01, -0.01), (-0.01, -0.015), (-0.02, -0.01))  # (dy, dz) [m]
@@ -35,9 +35,7 @@ def main():
     params = GraspParams(offset=jnp.array([[0.0, dy, dz] for (dy, dz), _ in rows]), yaw=jnp.zeros(n),
                          align=jnp.zeros(n), flex=jnp.full(n, 1.6))
     ids = jnp.array([obj for _, obj in rows], jnp.int32)
-    script = ScriptedGrasp(env)
-    run = jax.jit(lambda r, i, q: rollout(env, script, r, i, q, steps=320))
-    _, traj = run(jax.random.PRNGKey(args.seed), ids, params)
+    _, traj = jit_rollout(env, 320)(jax.random.PRNGKey(args.seed), ids, params)
     held = held_after_lift(env, traj).reshape(len(OFFSETS), 2, args.reps)
     res = dict(device=info, reps=args.reps, seed=args.seed, flex=1.6, results=[
         dict(dy=dy, dz=dz, held_sphere=int(h[0].sum()), held_box=int(h[1].sum()), worlds=2 * args.reps)

@@ -21,8 +21,7 @@ import mujoco
 import numpy as np
 
 from interrep_mjx.assets import default_objects
-from interrep_mjx.demos.scripted import (LIFTED_BY, ScriptedGrasp, default_params, held_after_lift,
-                                         object_heights, rollout)
+from interrep_mjx.demos.scripted import LIFTED_BY, default_params, held_after_lift, jit_rollout, object_heights
 from interrep_mjx.envs import make_env
 from interrep_mjx.runs import physics_defaults
 
@@ -92,10 +91,9 @@ def cpu_mujoco_rate(mj: mujoco.MjModel, steps: int = 2000) -> dict:
 
 
 def grasp_rate(env, n: int = 64) -> dict:
-    script = ScriptedGrasp(env)
     params = jax.tree.map(lambda x: jnp.broadcast_to(x, (n,) + x.shape), default_params())
     ids = jnp.arange(n) % env.num_objects
-    final, traj = jax.jit(lambda r: rollout(env, script, r, ids, params, steps=320))(jax.random.PRNGKey(0))
+    final, traj = jit_rollout(env, 320)(jax.random.PRNGKey(0), ids, params)
     lifted = object_heights(env, traj)[LIFTED_BY] > 0.1
     held = held_after_lift(env, traj)
     return dict(worlds=n, lifted=float(lifted.mean()), held_200_steps=float(held.mean()),

@@ -1,11 +1,16 @@
 """Shared fixtures. Importing interrep_mjx first pins this CPU process to one core
 (jaxlib's batched LAPACK deadlock, see interrep_mjx/platform.py) before jax starts."""
 
+import ctypes.util
 import os
 from pathlib import Path
 
 os.environ.setdefault("JAX_DEFAULT_MATMUL_PRECISION", "highest")
-os.environ.setdefault("MUJOCO_GL", "osmesa")
+# MuJoCo's reference renderer (test_render) runs on OSMesa where the library exists. Where it does
+# not, MUJOCO_GL stays unset: "osmesa" without the library breaks `import mujoco` itself, and the
+# reference test skips when its GL context fails to start
+if ctypes.util.find_library("OSMesa"):
+    os.environ.setdefault("MUJOCO_GL", "osmesa")
 # pytest-xdist worker gwN pins itself to the N-th core (each process runs on one core)
 if "PYTEST_XDIST_WORKER" in os.environ:
     os.environ["INTERREP_MJX_PIN_CORE"] = os.environ["PYTEST_XDIST_WORKER"][2:]

@@ -11,8 +11,8 @@ import pytest
 from mujoco.mjx._src import solver as mjx_solver
 
 from conftest import batch
-from interrep_mjx.demos.scripted import (LIFTED_BY, ScriptedGrasp, default_params, held_after_lift,
-                                         object_heights, rollout)
+from interrep_mjx.demos.scripted import (LIFTED_BY, default_params, held_after_lift, jit_rollout,
+                                         object_heights)
 from interrep_mjx.envs import make_env, newton
 from interrep_mjx.envs.base import physics_ok
 from interrep_mjx.platform import cpu_pin_needed
@@ -124,12 +124,11 @@ def test_broken_world_is_reset_others_untouched(env, vreset, vstep, bad_qvel):
 @pytest.fixture(scope="module")
 def scripted(env):
     """Scripted grasps of the sphere, 320 steps (lift done by ~140, then held)."""
-    script = ScriptedGrasp(env)
     n = 6
     params = batch(default_params(), n)
-    # same program as demos.generate_demos(steps=320) on 6 worlds: compiled once per test run
-    run = jax.jit(lambda r, i, p: rollout(env, script, r, i, p, steps=320))
-    return run(jax.random.PRNGKey(0), jnp.zeros(n, jnp.int32), params)
+    # the same jitted function and shapes as the demos fixture's generate_demos(steps=320) on 6 worlds:
+    # on one worker, whichever runs second reuses the first one's compiled program
+    return jit_rollout(env, 320)(jax.random.PRNGKey(0), jnp.zeros(n, jnp.int32), params)
 
 
 def test_closed_grasp_holds_object_200_steps(env, scripted):

@@ -10,7 +10,7 @@ import pytest
 
 import train as train_cli
 from interrep_mjx.assets import closest_shapes, default_objects
-from interrep_mjx.demos.scripted import ScriptedGrasp, default_params, rollout
+from interrep_mjx.demos.scripted import default_params, jit_rollout
 from interrep_mjx.envs import make_env
 from interrep_mjx.features import make_visual_pipeline
 from interrep_mjx.render import Renderer
@@ -65,10 +65,9 @@ def test_allegro_scene_protocol_and_physics(allegro_env):
 
 def test_allegro_scripted_grasp_lifts(allegro_env):
     env = allegro_env
-    script = ScriptedGrasp(env)
     ids = jnp.array([0, 0, 1, 1], jnp.int32)
     params = jax.tree.map(lambda x: jnp.repeat(x[None], 4, 0), default_params())
-    final, traj = jax.jit(lambda k: rollout(env, script, k, ids, params))(jax.random.PRNGKey(0))
+    final, traj = jit_rollout(env)(jax.random.PRNGKey(0), ids, params)
     z = np.asarray(traj["state"][:, :, env.num_pro + 2])
     assert (z.max(0) > 0.1).sum() >= 2, z.max(0)                 # lifted in at least 2 of 4 worlds
     assert np.asarray(final.metrics["success"]).sum() >= 1       # and held at the target > 10 steps

@@ -18,7 +18,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from interrep_mjx.demos.dataset import DemoSet, save_demos
-from interrep_mjx.demos.scripted import ScriptedGrasp, default_params, rollout, sample_params
+from interrep_mjx.demos.scripted import default_params, jit_rollout, sample_params
 from interrep_mjx.runs import physics_of
 
 
@@ -27,13 +27,12 @@ def generate_demos(env, key: jax.Array, candidates: int = 16, keep: int = 8, bat
     """Scripted-grasp search over all objects of env; returns the successful rollouts
     (at most ``keep`` per object, ``steps`` long, default the horizon) and per-object
     success rates in meta."""
-    script = ScriptedGrasp(env)
     n_obj = env.num_objects
     ids = np.repeat(np.arange(n_obj), candidates)
     k_params, k_roll = jax.random.split(key)
     params = sample_params(k_params, len(ids))
     first = jax.tree.map(lambda d, p: p.at[::candidates].set(d), default_params(), params)  # one default each
-    run = jax.jit(lambda r, i, p: rollout(env, script, r, i, p, steps=steps))
+    run = jit_rollout(env, steps)
     out = dict(qpos=[], f_pro=[], action=[], success=[])
     t0 = time.time()
     for start in range(0, len(ids), batch):

@@ -14,6 +14,9 @@ resulting ctrl is mapped back to the env's [-1, 1] actions.
 
 from __future__ import annotations
 
+import functools
+from typing import Callable
+
 import jax
 import jax.numpy as jnp
 import mujoco
@@ -181,6 +184,17 @@ def rollout(env: GraspEnv, script: ScriptedGrasp, rng: jax.Array, object_ids: ja
 
     (state, _), traj = jax.lax.scan(body, (state, plan), None, length=steps)
     return state, traj
+
+
+@functools.lru_cache(maxsize=16)
+def jit_rollout(env: GraspEnv, steps: int | None = None) -> Callable:
+    """``rollout`` of env's scripted grasp, jitted: (rng, object_ids (B,), params (B, ...)) -> (final, traj).
+
+    One jitted function per (env, steps), so every caller in a process (the demo generator, the
+    tests, the benchmarks) shares its compiled programs, one per batch size. XLA's persistent
+    cache cannot stand in for this: its key depends on what the process traced before."""
+    script = ScriptedGrasp(env)
+    return jax.jit(lambda r, i, p: rollout(env, script, r, i, p, steps=steps))
 
 
 LIFTED_BY = 120  # env step by which the scripted lift is done (rollouts of >= 320 steps hold for 200 more)
