@@ -125,7 +125,9 @@ protocol)
   TRAIN_ENVS=$envs DEMOS=${DEMOS:-$pdir/demos.npz} RUN_DIR=$PWD/.gpu_live/run INTERREP_MJX_JAX_CACHE=$PWD/.gpu_live/jax \
      adroit_train "${ENCODER:-random}" "${ITERS:-$(( (14400000 + envs * 200 - 1) / (envs * 200) ))}" \
      "${TRAIN_MIN:-8.9}" "${T_TRAIN:-575}" "${resume[@]}"
-  tar czf "$OUT/run.tar.gz" -C .gpu_live/run . ;;
+  # the tarball holds the run less its older checkpoints: the latest one is all a resume reads
+  latest=$(ls .gpu_live/run/checkpoints | grep -E '^[0-9]+$' | sort -n | tail -n 1)
+  tar czf "$OUT/run.tar.gz" -C .gpu_live/run $(cd .gpu_live/run && ls | grep -v '^checkpoints$') "checkpoints/$latest" ;;
 esac
 done
 true
