@@ -27,7 +27,8 @@
 #     worlds x 200 steps; TRAIN_ENVS=256 gives 282 x 256), one resumable chunk per call. The run's state lives in
 #     the repo, in $PROTOCOL_DIR (default benchmarks/results/protocol_512w): demos.npz (its demos) and
 #     run.tar.gz (config, metrics and the latest checkpoint), so a chunk continues from the last one in any
-#     later session; the updated run.tar.gz comes back in $OUT: copy it over the tracked one and commit. The
+#     later session; the updated run.tar.gz comes back in $OUT: `python benchmarks/protocol_chunk.py FILES_AT`
+#     takes it (and train.log, metrics, curve) into the repo; commit that. The
 #     compile cache (> 16 MiB) cannot come back: a chunk on a fresh machine compiles for ~80-120 s, one on the
 #     machine still warm from the last chunk reuses .gpu_live/
 # Needs the carried .whl (mujoco, mujoco-mjx, ...), .cache (processed objects, demos) and .gl (EGL).

@@ -1,8 +1,11 @@
-"""The benchmark scripts' own arithmetic: the physics profile's trace reading and latency fit, and the
-physics settings they compare."""
+"""The benchmark scripts' own arithmetic: the physics profile's trace reading and latency fit, the
+physics settings they compare, and the merging of protocol chunks into the repo."""
 
 import importlib
+import io
+import json
 import sys
+import tarfile
 from pathlib import Path
 
 import pytest
@@ -69,3 +72,40 @@ def test_physics_settings_are_env_configs_with_a_10ms_control_step(pp):
         assert set(setting) <= set(cfg), name
         merged = {**cfg, **setting}
         assert merged["timestep"] * merged["frame_skip"] == pytest.approx(0.01), name
+
+
+def _chunk(folder: Path, iterations: int, device: str = "NVIDIA H100 80GB HBM3") -> Path:
+    """A returned protocol chunk: run.tar.gz ('./'-prefixed, as `tar -C dir .` writes) and train.log."""
+    folder.mkdir(parents=True)
+    files = {"./metrics.jsonl": "".join(json.dumps(dict(iteration=i + 1)) + "\n" for i in range(iterations)),
+             "./config.json": json.dumps(dict(iters=141, num_envs=512, horizon=None)), "./curves.png": "png"}
+    with tarfile.open(folder / "run.tar.gz", "w:gz") as tar:
+        for name, text in files.items():
+            info = tarfile.TarInfo(name)
+            info.size = len(text.encode())
+            tar.addfile(info, io.BytesIO(text.encode()))
+    (folder / "train.log").write_text(f"[train] device: {device} x 1 in 1 process(es); run dir /x\n[train] iter 5/141\n")
+    return folder
+
+
+def test_protocol_chunk_merges_in_order_and_refuses_to_go_back(tmp_path):
+    sys.path.insert(0, BENCHMARKS)
+    try:
+        pc = importlib.import_module("protocol_chunk")
+    finally:
+        sys.path.remove(BENCHMARKS)
+    dest, curve = tmp_path / "protocol", tmp_path / "docs" / "curve.png"
+    first = pc.take_chunk(_chunk(tmp_path / "c1", 50), dest, curve, "fresh machine", date="2026-12-14")
+    assert first == dict(chunk=1, iterations=50, of=141, new_iterations=50, env_steps=50 * 512 * 200,
+                         protocol_share=pytest.approx(50 * 512 * 200 / 14.4e6), finished=False)
+    second = pc.take_chunk(_chunk(tmp_path / "c2", 141, "NVIDIA H200"), dest, curve, date="2026-12-15")
+    assert second["chunk"] == 2 and second["new_iterations"] == 91 and second["finished"]
+    assert len((dest / "metrics.jsonl").read_text().splitlines()) == 141 and curve.read_text() == "png"
+    log = (dest / "train.log").read_text()
+    assert "=== chunk 1 (2026-12-14, NVIDIA H100 80GB HBM3, fresh machine) ===" in log
+    assert "=== chunk 2 (2026-12-15, NVIDIA H200) ===" in log and log.count("[train] iter 5/141") == 2
+    with pytest.raises(SystemExit, match="refusing to go back"):
+        pc.take_chunk(_chunk(tmp_path / "c3", 60), dest, curve)
+    with pytest.raises(SystemExit, match="no run.tar.gz"):
+        pc.take_chunk(tmp_path / "nothing", dest, curve)
+    assert (dest / "train.log").read_text() == log  # a refused chunk changes nothing
