@@ -61,11 +61,12 @@ def test_run_records_its_physics_and_a_resume_must_match():
 def test_resume_reproduces_the_same_iterations(tmp_path):
     base = ["--task", "point_reach", "--seeds", "0,1", "--num_envs", "16", "--checkpoint_every", "2"]
     full, part = tmp_path / "full", tmp_path / "part"
-    train_cli.main(base + ["--iters", "4", "--out", str(full)])
+    train_cli.main(base + ["--iters", "3", "--out", str(full)])  # chunks of 2: the last one stops at 3
     train_cli.main(base + ["--iters", "2", "--out", str(part)])  # "killed" after its checkpoint at 2
-    train_cli.main(base + ["--iters", "4", "--out", str(part), "--resume"])
+    train_cli.main(base + ["--iters", "3", "--out", str(part), "--resume"])
     assert _returns(full) == _returns(part)
-    assert len(_returns(full)) == 4 and len(_returns(full)[0]) == 2  # 4 iterations x 2 seeds
+    assert len(_returns(full)) == 3 and len(_returns(full)[0]) == 2  # 3 iterations x 2 seeds
+    assert max(int(d.name) for d in (full / "checkpoints").iterdir() if d.name.isdigit()) == 3
     assert (full / "curves.png").is_file() and (full / "config.json").is_file()
     # a different setting cannot resume this run
     with pytest.raises(CheckpointMismatch, match="num_envs"):

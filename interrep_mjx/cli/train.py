@@ -127,6 +127,7 @@ def main(argv=None) -> int:
     if args.coordinator:
         init_distributed(args.coordinator, args.num_processes, args.process_id)
     import jax
+    import jax.numpy as jnp
     import numpy as np
     from jax.experimental.multihost_utils import process_allgather
 
@@ -170,10 +171,14 @@ def main(argv=None) -> int:
     chunk = max(1, min(args.checkpoint_every, args.iters))
 
     @jax.jit
-    def run_chunk(runners, aux):
+    def run_chunk(runners, aux, n_active):
+        """One compiled chunk of `chunk` iterations; those at index >= n_active leave the runner as it is, so
+        the last chunk stops exactly at --iters without compiling a second, shorter program."""
         def one(r):
             r = r.replace(aux=aux)
-            r, m = jax.lax.scan(lambda s, _: fns.update(s), r, None, length=chunk)
+            skipped = jax.tree.map(lambda x: jnp.zeros(x.shape, x.dtype), jax.eval_shape(fns.update, r)[1])
+            step = lambda s, j: jax.lax.cond(j < n_active, fns.update, lambda s_: (s_, skipped), s)
+            r, m = jax.lax.scan(step, r, jnp.arange(chunk))
             return r.replace(aux=None), m
         return jax.vmap(one)(runners)
 
@@ -184,22 +189,23 @@ def main(argv=None) -> int:
     out_of_time = lambda: args.max_minutes is not None and time.time() - t_call > 60 * args.max_minutes
     while it < args.iters and not stop["flag"] and not out_of_time():
         t0 = time.time()
-        runners, m = run_chunk(runners, aux)
+        n = min(chunk, args.iters - it)
+        runners, m = run_chunk(runners, aux, n)
         m = jax.tree.map(np.asarray, process_allgather(m, tiled=True))  # (seeds, chunk), global values
         dt = time.time() - t0
         rows = []
-        for j in range(chunk):
+        for j in range(n):
             row = {"iteration": it + j + 1}
             for k, v in m.items():
                 row[k] = float(v[:, j].mean())
                 row[f"{k}_per_seed"] = v[:, j].tolist()
             rows.append(row)
-        it += chunk
+        it += n
         if primary:
             ck.append_metrics(run_dir, rows)
         ck.save_state(run_dir, it, runners)
-        rate = steps_per_iter * chunk / dt
-        eta = (args.iters - it) * dt / chunk
+        rate = steps_per_iter * n / dt
+        eta = (args.iters - it) * dt / n
         last = rows[-1]
         log(f"iter {it}/{args.iters}  {rate:,.0f} env-steps/s  return {last['episode_return']:.2f}  "
             f"success {100 * last['success_rate']:.1f}%  resets {last['physics_resets']:.0f}  "
