@@ -1,7 +1,7 @@
 """interrep-mjx: InterRep features and DAPG for dexterous grasping, batched on MJX/JAX.
 
-Importing the package first pins a CPU-only process to one core (see
-``interrep_mjx.platform``); import it before running any jax code.
+Importing the package first pins a CPU-only process to one core and sets its XLA CPU
+compile flags (see ``interrep_mjx.platform``); import it before running any jax code.
 
 The stable research API (loaded on first use):
   make_env(name, objects=None, config=None)          single-world env; vmap reset/step
@@ -16,8 +16,10 @@ The stable research API (loaded on first use):
 """
 
 from interrep_mjx.platform import pin_cpu_if_needed as _pin
+from interrep_mjx.platform import set_cpu_xla_flags as _set_cpu_xla_flags
 
 _pin()
+_set_cpu_xla_flags()
 
 __version__ = "0.1.0"
 

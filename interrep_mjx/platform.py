@@ -8,7 +8,8 @@ client is created avoids it, and stepping is no slower.
 
 This module is imported first by ``interrep_mjx/__init__.py``, so every entry
 point (train.py, eval.py, tests, benchmarks, ``import interrep_mjx``) gets the
-pin exactly once, from this one place. It pins only when no GPU will be used:
+pin exactly once, from this one place, together with the CPU compile flags
+(``CPU_XLA_FLAGS``). It pins only when no GPU will be used:
 ``JAX_PLATFORMS`` says cpu, or no NVIDIA device node exists. Set
 ``INTERREP_MJX_NO_PIN=1`` to opt out, and ``INTERREP_MJX_PIN_CORE=i`` to take the i-th allowed
 core (modulo their number; default the first), so that parallel processes (pytest-xdist
@@ -54,6 +55,25 @@ def pin_cpu_if_needed() -> bool:
             print("interrep_mjx: warning: jax backend started before the CPU pin; vmapped MJX "
                   "may deadlock. Import interrep_mjx before running jax code.", file=sys.stderr)
     return True
+
+
+# XLA flags for a CPU-only process: jaxlib 0.10's new CPU fusion emitters compile MJX programs ~26 % slower
+# and run them no faster (docs/design-choices.md, "CPU compile time"); flags the user set in XLA_FLAGS win
+CPU_XLA_FLAGS = ("--xla_cpu_use_fusion_emitters=false",)
+
+
+def set_cpu_xla_flags() -> list[str]:
+    """Appends CPU_XLA_FLAGS to XLA_FLAGS when no GPU will be used. Returns the flags added.
+
+    Must run before the jax CPU backend is created (it reads XLA_FLAGS once); a flag whose name
+    XLA_FLAGS already holds is left to the user's value."""
+    if gpu_expected():
+        return []
+    current = os.environ.get("XLA_FLAGS", "")
+    added = [f for f in CPU_XLA_FLAGS if f.split("=")[0] not in current]
+    if added:
+        os.environ["XLA_FLAGS"] = " ".join([current, *added]).strip()
+    return added
 
 
 def enable_compilation_cache(path: str | None = None) -> str:

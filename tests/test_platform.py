@@ -17,3 +17,16 @@ def test_child_of_a_pinned_process_takes_the_core_it_is_given():
     out = subprocess.run([sys.executable, "-c", "import os, interrep_mjx; print(sorted(os.sched_getaffinity(0)))"],
                          env=env, capture_output=True, text=True, check=True).stdout
     assert out.strip() == str([allowed[1 % len(allowed)]])
+
+
+def test_cpu_xla_flags_are_set_and_the_users_win():
+    """A CPU-only process gets CPU_XLA_FLAGS in XLA_FLAGS at import; a flag the user set keeps its value,
+    and the CPU backend starts with them (an unknown or malformed flag would abort it)."""
+    from interrep_mjx.platform import CPU_XLA_FLAGS
+    code = ("import os, interrep_mjx, jax; jax.numpy.zeros(1).block_until_ready(); "
+            "print(os.environ['XLA_FLAGS'])")
+    run = lambda extra: subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
+                                       env={**os.environ, "JAX_PLATFORMS": "cpu", **extra}).stdout.split()
+    assert set(CPU_XLA_FLAGS) <= set(run({"XLA_FLAGS": ""}))
+    name = CPU_XLA_FLAGS[0].split("=")[0]
+    assert run({"XLA_FLAGS": f"{name}=true"}) == [f"{name}=true"]
