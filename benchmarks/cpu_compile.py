@@ -1,0 +1,63 @@
+"""CPU compile and run time of the Adroit grasp env's jit(vmap(step)) under this process's XLA_FLAGS.
+
+The test suite is compile-bound on the CPU, so its length follows how fast XLA compiles MJX
+programs. Per batch: trace + lower, compile (persistent cache off), then --steps env steps.
+Run two flag sets side by side, one core each, for an A/B on equal footing:
+
+  XLA_FLAGS=--xla_cpu_use_fusion_emitters=true INTERREP_MJX_PIN_CORE=0 python benchmarks/cpu_compile.py --name on &
+  XLA_FLAGS=--xla_cpu_use_fusion_emitters=false INTERREP_MJX_PIN_CORE=1 python benchmarks/cpu_compile.py --name off
+
+(``import interrep_mjx`` adds ``platform.CPU_XLA_FLAGS`` only where XLA_FLAGS does not name them.)
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import _common
+import jax
+import jax.numpy as jnp
+
+from interrep_mjx.assets import default_objects
+from interrep_mjx.envs import make_env
+
+
+def measure(batch: int, steps: int) -> dict:
+    """Seconds to trace + lower, compile and run ``steps`` env steps of batch worlds; qpos sum as a check."""
+    env = make_env("adroit_grasp", default_objects(names=("sphere_medium", "box_small")), dict(num_slots=2))
+    state = jax.jit(jax.vmap(env.reset))(jax.random.split(jax.random.PRNGKey(0), batch))
+    action = 0.3 * jnp.ones((batch, env.action_size))
+    t0 = time.perf_counter()
+    lowered = jax.jit(jax.vmap(env.step)).lower(state, action)
+    t1 = time.perf_counter()
+    step = lowered.compile()
+    t2 = time.perf_counter()
+    for _ in range(steps):
+        state = step(state, action)
+    jax.block_until_ready(state)
+    t3 = time.perf_counter()
+    return dict(batch=batch, steps=steps, lower_s=t1 - t0, compile_s=t2 - t1, run_s=t3 - t2,
+                qpos_sum=float(state.data.qpos.sum()))
+
+
+def main(argv=None) -> dict:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--batches", default="3,32", help="comma list of world counts")
+    p.add_argument("--steps", type=int, default=100)
+    p.add_argument("--name", default="default", help="result file cpu_compile_NAME.json")
+    p.add_argument("--out", default=None)
+    args = p.parse_args(argv)
+    jax.config.update("jax_enable_compilation_cache", False)
+    info = _common.device_info()
+    rows = []
+    for b in (int(x) for x in args.batches.split(",")):
+        rows.append(measure(b, args.steps))
+        print(rows[-1], flush=True)
+    payload = dict(device=info, rows=rows)
+    _common.write_json(f"cpu_compile_{args.name}.json", payload, args.out)
+    return payload
+
+
+if __name__ == "__main__":
+    main()
