@@ -57,8 +57,8 @@ def pin_cpu_if_needed() -> bool:
     return True
 
 
-# XLA flags for a CPU-only process: jaxlib 0.10's new CPU fusion emitters compile MJX programs ~26 % slower
-# and run them no faster (docs/design-choices.md, "CPU compile time"); flags the user set in XLA_FLAGS win
+# XLA flags for a CPU-only process: with jaxlib 0.10's new CPU fusion emitters an MJX step takes 1.4-1.5x as long
+# to compile and runs no faster (docs/design-choices.md, "CPU compile time"); flags the user set in XLA_FLAGS win
 CPU_XLA_FLAGS = ("--xla_cpu_use_fusion_emitters=false",)
 
 
