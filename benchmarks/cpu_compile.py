@@ -23,9 +23,8 @@ from interrep_mjx.assets import default_objects
 from interrep_mjx.envs import make_env
 
 
-def measure(batch: int, steps: int) -> dict:
+def measure(env, batch: int, steps: int) -> dict:
     """Seconds to trace + lower, compile and run ``steps`` env steps of batch worlds; qpos sum as a check."""
-    env = make_env("adroit_grasp", default_objects(names=("sphere_medium", "box_small")), dict(num_slots=2))
     state = jax.jit(jax.vmap(env.reset))(jax.random.split(jax.random.PRNGKey(0), batch))
     action = 0.3 * jnp.ones((batch, env.action_size))
     t0 = time.perf_counter()
@@ -50,9 +49,10 @@ def main(argv=None) -> dict:
     args = p.parse_args(argv)
     jax.config.update("jax_enable_compilation_cache", False)
     info = _common.device_info()
+    env = make_env("adroit_grasp", default_objects(names=("sphere_medium", "box_small")), dict(num_slots=2))
     rows = []
     for b in (int(x) for x in args.batches.split(",")):
-        rows.append(measure(b, args.steps))
+        rows.append(measure(env, b, args.steps))
         print(rows[-1], flush=True)
     payload = dict(device=info, rows=rows)
     _common.write_json(f"cpu_compile_{args.name}.json", payload, args.out)

@@ -1,6 +1,7 @@
 """The benchmark scripts' own arithmetic: the physics profile's trace reading and latency fit, the
 physics settings they compare, and the merging of protocol chunks into the repo."""
 
+import contextlib
 import importlib
 import io
 import json
@@ -11,21 +12,27 @@ from pathlib import Path
 import pytest
 
 BENCHMARKS = str(Path(__file__).resolve().parents[1] / "benchmarks")
-_SCRIPT_MODULES = ("_common", "physics", "profile_physics")  # examples/ has a _common too
+_SCRIPT_MODULES = ("_common", "physics", "profile_physics", "protocol_chunk")  # examples/ has a _common too
 
 
-@pytest.fixture(scope="module")
-def pp():
-    """benchmarks/profile_physics.py, imported without leaving benchmarks/ or its modules behind."""
+@contextlib.contextmanager
+def _benchmark_script(name: str):
+    """benchmarks/NAME.py, imported without leaving benchmarks/ or its modules behind."""
     stash = {n: sys.modules.pop(n) for n in _SCRIPT_MODULES if n in sys.modules}
     sys.path.insert(0, BENCHMARKS)
     try:
-        yield importlib.import_module("profile_physics")
+        yield importlib.import_module(name)
     finally:
         sys.path.remove(BENCHMARKS)
         for n in _SCRIPT_MODULES:
             sys.modules.pop(n, None)
         sys.modules.update(stash)
+
+
+@pytest.fixture(scope="module")
+def pp():
+    with _benchmark_script("profile_physics") as module:
+        yield module
 
 
 def _trace():
@@ -88,12 +95,13 @@ def _chunk(folder: Path, iterations: int, device: str = "NVIDIA H100 80GB HBM3")
     return folder
 
 
-def test_protocol_chunk_merges_in_order_and_refuses_to_go_back(tmp_path):
-    sys.path.insert(0, BENCHMARKS)
-    try:
-        pc = importlib.import_module("protocol_chunk")
-    finally:
-        sys.path.remove(BENCHMARKS)
+@pytest.fixture
+def pc():
+    with _benchmark_script("protocol_chunk") as module:
+        yield module
+
+
+def test_protocol_chunk_merges_in_order_and_refuses_to_go_back(pc, tmp_path):
     dest, curve = tmp_path / "protocol", tmp_path / "docs" / "curve.png"
     first = pc.take_chunk(_chunk(tmp_path / "c1", 50), dest, curve, "fresh machine", date="2026-12-14")
     assert first == dict(chunk=1, iterations=50, of=141, new_iterations=50, env_steps=50 * 512 * 200,
