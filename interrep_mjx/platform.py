@@ -19,7 +19,9 @@ workers) each get a core of their own.
 from __future__ import annotations
 
 import glob
+import hashlib
 import os
+import re
 import sys
 
 
@@ -77,7 +79,8 @@ def set_cpu_xla_flags() -> list[str]:
 
 
 def enable_compilation_cache(path: str | None = None) -> str:
-    """Turns on jax's persistent compilation cache (MJX programs take ~1 min to compile on CPU).
+    """Turns on jax's persistent compilation cache (MJX programs take ~1 min to compile on CPU),
+    with keys that name a program by what it computes (``use_canonical_cache_keys``).
 
     path: default $INTERREP_MJX_JAX_CACHE or ~/.cache/interrep_mjx/jax. Returns the folder.
     """
@@ -87,7 +90,79 @@ def enable_compilation_cache(path: str | None = None) -> str:
     os.makedirs(path, exist_ok=True)
     jax.config.update("jax_compilation_cache_dir", path)
     jax.config.update("jax_persistent_cache_min_compile_time_secs", 1.0)
+    use_canonical_cache_keys()
     return path
+
+
+_NAME = r'("(?:[^"\\]|\\.)*"|[\w$.-]+)'  # an MLIR symbol name, bare or quoted
+_FUNC_HEAD = re.compile(r"^  func\.func (public|private) @" + _NAME)
+_SYMBOL = re.compile("@" + _NAME)
+
+
+def canonical_module_text(text: str) -> str:
+    """The printed MLIR module ``text`` with its private functions named by content.
+
+    jax lowers one jitted helper (``jnp.where``, ``remainder``...) to one private function per
+    distinct jaxpr object; whether two traces of it share one depends on what jax's caches still
+    hold, so one program can come out with its helpers numbered, or split, differently. Here each
+    private function gets a name hashed from its body with its callees' names already replaced,
+    identical functions merge, and the module becomes one sorted list of them: equal texts mean
+    equal programs. Expects jax's printing: top-level functions open with ``  func.func`` and
+    close with ``  }``.
+    """
+    lines = text.splitlines()
+    head, tail, funcs, current = [], [], {}, None
+    for line in lines:
+        m = _FUNC_HEAD.match(line)
+        if m:
+            current = (m.group(1), m.group(2))
+            funcs[current] = [line]
+        elif current is not None:
+            funcs[current].append(line)
+            if line == "  }":
+                current = None
+        else:
+            (tail if funcs else head).append(line)
+    private = {name for vis, name in funcs if vis == "private"}
+    bodies = {name: "\n".join(body) for (vis, name), body in funcs.items()}
+    ids: dict[str, str] = {}
+
+    def canonical_body(name: str) -> str:
+        body = bodies[name].replace(f"@{name}(", "@SELF(", 1) if name in private else bodies[name]
+        return _SYMBOL.sub(lambda s: "@f" + canonical_id(s.group(1)) if s.group(1) in private else s.group(0), body)
+
+    def canonical_id(name: str) -> str:
+        if name not in ids:
+            ids[name] = hashlib.sha256(canonical_body(name).encode()).hexdigest()[:24]
+        return ids[name]
+
+    return "\n".join(head + sorted({canonical_body(name) for name in bodies}) + tail)
+
+
+def use_canonical_cache_keys() -> bool:
+    """Makes jax's persistent-cache key hash ``canonical_module_text`` of a program, so that the same
+    program traced twice (another test, another example, another process) hits the cache instead of
+    compiling again. Returns False, changing nothing, where this jax has no such hook.
+    """
+    try:
+        from jax._src import cache_key
+        from jax._src.lib.mlir import passmanager
+    except ImportError:
+        return False
+    original = getattr(cache_key, "_canonicalize_ir", None)
+    if original is None or getattr(original, "canonical_text", False):
+        return original is not None
+
+    def canonicalize_ir(module, ignore_callbacks):
+        with module.context:
+            clone = module.operation.clone()
+            passmanager.PassManager.parse("builtin.module(strip-debuginfo)").run(clone.operation)
+            clone = cache_key._remove_callbacks(clone, ignore_callbacks)
+            return canonical_module_text(str(clone)).encode()
+
+    canonicalize_ir.canonical_text = True
+    cache_key._canonicalize_ir = canonicalize_ir
+    return True
 
 
 def init_distributed(coordinator: str, num_processes: int, process_id: int) -> None:

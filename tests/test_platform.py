@@ -1,5 +1,5 @@
-"""The CPU pin: each process runs jax on one core, and children of a pinned process (pytest-xdist
-workers) can still take a core of their own."""
+"""Process set-up: the CPU pin (each process runs jax on one core, and children of a pinned process,
+pytest-xdist workers, can still take a core of their own), the CPU compile flags and the compile cache's keys."""
 
 import os
 import subprocess
@@ -30,3 +30,34 @@ def test_cpu_xla_flags_are_set_and_the_users_win():
     assert set(CPU_XLA_FLAGS) <= set(run({"XLA_FLAGS": ""}))
     name = CPU_XLA_FLAGS[0].split("=")[0]
     assert run({"XLA_FLAGS": f"{name}=true"}) == [f"{name}=true"]
+
+
+CACHE_PROGRAMS = """
+import os, sys
+import interrep_mjx, jax, jax.numpy as jnp
+from interrep_mjx.platform import enable_compilation_cache
+folder = enable_compilation_cache(sys.argv[1])
+jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
+double = jax.jit(lambda x: 2.0 * x)
+twice = jax.jit(lambda x: 2.0 * x)   # the same computation, another function object
+def make(second, c):
+    def program(x):
+        return double(x) + second(x + c)
+    return program
+x = jnp.ones(3)
+entries = []
+for second, c in ((double, 1.0), (twice, 1.0), (double, 2.0)):
+    jax.jit(make(second, c))(x).block_until_ready()
+    entries.append(len([f for f in os.listdir(folder) if f.startswith("jit_program-") and f.endswith("-cache")]))
+print(jax.jit(make(twice, 1.0)).lower(x).as_text().count("func.func private"), *entries)
+"""
+
+
+def test_one_program_lowered_two_ways_hits_the_compile_cache(tmp_path):
+    """The same program with its helper lowered once or as two copies (jax's usual key differs) hits the
+    persistent cache; a program that computes something else gets an entry of its own."""
+    out = subprocess.run([sys.executable, "-c", CACHE_PROGRAMS, str(tmp_path)], capture_output=True, text=True,
+                         check=True, env={**os.environ, "JAX_PLATFORMS": "cpu"}).stdout.split()
+    private_functions, *entries = map(int, out)
+    assert private_functions == 2      # the second program really holds two copies of the helper
+    assert entries == [1, 1, 2]
