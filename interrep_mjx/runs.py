@@ -70,7 +70,7 @@ def build(config: dict, run_dir: Path, log=print, mesh=None):
     import jax
     import jax.numpy as jnp
 
-    from interrep_mjx.assets import closest_shapes, load_objects
+    from interrep_mjx.assets import load_objects
     from interrep_mjx.demos.dataset import load_demos, remap_objects, save_demos
     from interrep_mjx.demos.generate import generate_demos
     from interrep_mjx.envs import make_env, uses_object_set
@@ -92,10 +92,10 @@ def build(config: dict, run_dir: Path, log=print, mesh=None):
     if uses_object_set(env_name):
         names = config.get("object_names")
         log("objects: " + (config["objects"] or "embedded procedural set") + (f" ({len(names)} named)" if names else ""))
-        objects = load_objects(config["objects"], names)
-        if config.get("protocol_objects") and not names and env_cfg.train_objects:
-            # the hand's protocol trains on a few objects (Allegro: 4), evaluation on the others
-            objects = closest_shapes(objects, dict(env_cfg.train_objects))
+        # the hand's protocol trains on a few objects (Allegro: 4), evaluation on the others
+        protocol = config.get("protocol_objects") and not names and env_cfg.train_objects
+        objects = load_objects(config["objects"], names, closest_to=dict(env_cfg.train_objects) if protocol else None)
+        if protocol:
             log(f"objects for the {config['hand']} protocol: {', '.join(o.name for o in objects)}")
     env = make_env(env_name, objects, env_cfg)
     log(f"env {env_name}: {env.num_objects} objects, {env.action_size} actions, horizon {env.horizon}")

@@ -9,7 +9,9 @@ import numpy as np
 import pytest
 
 import train as train_cli
-from interrep_mjx.assets import closest_shapes, default_objects
+from conftest import TEST_OBJECTS
+from interrep_mjx.assets import MeshShape, closest_shapes, default_config, default_objects, load_objects
+from interrep_mjx.assets.procedural import default_object_meshes
 from interrep_mjx.demos.scripted import default_params, jit_rollout
 from interrep_mjx.envs import make_env
 from interrep_mjx.features import make_visual_pipeline
@@ -73,11 +75,20 @@ def test_allegro_scripted_grasp_lifts(allegro_env):
     assert np.asarray(final.metrics["success"]).sum() >= 1       # and held at the target > 10 steps
 
 
-def test_closest_shapes_prefers_names_then_proportions():
-    objs = default_objects(names=("sphere_medium", "banana", "box_small", "bottle"))
-    got = [o.name for o in closest_shapes(objs, {"banana": (1, .25, .2), "apple": (1, .95, .9)})]
+def test_closest_shapes_prefers_names_then_proportions(tmp_path):
+    meshes = default_object_meshes()
+    shapes = [MeshShape(k, meshes[k].extents) for k in ("sphere_medium", "banana", "box_small", "bottle")]
+    got = [o.name for o in closest_shapes(shapes, {"banana": (1, .25, .2), "apple": (1, .95, .9)})]
     assert got[0] == "banana" and got[1] in ("sphere_medium", "box_small")
-    assert len(closest_shapes(objs[:1], {"a": (1, 1, 1), "b": (1, 1, 1)})) == 1
+    assert len(closest_shapes(shapes[:1], {"a": (1, 1, 1), "b": (1, 1, 1)})) == 1
+    # load_objects picks on the raw meshes and processes only the picked ones, in the wanted order
+    cfg = default_config()
+    cfg.cache_dir = str(tmp_path)
+    picked = load_objects(None, ("sphere_medium", "banana", "box_small", "bottle"), cfg,
+                          closest_to={"box_small": (1, 1, 1), "apple": (1, .95, .9)})
+    assert [o.name for o in picked] == ["box_small", "sphere_medium"]
+    assert len(list((tmp_path / "objects").glob("*.npz"))) == 2     # banana and bottle were never decomposed
+    assert [o.name for o in closest_shapes(picked, {"sphere_medium": (1, .25, .2)})] == ["sphere_medium"]
 
 
 def test_drawer_handle_is_the_object_and_success_logic(drawer):
@@ -113,7 +124,10 @@ def test_drawer_handle_is_the_object_and_success_logic(drawer):
 @pytest.mark.parametrize("flags", [
     # from scratch (Eq. 10): the hand has to learn to reach the handle; 32 worlds for a clear signal
     ["--task", "drawer_open", "--hand", "adroit", "--horizon", "20", "--num_envs", "32", "--iters", "8"],
-    ["--hand", "allegro", "--no-demos", "--horizon", "20", "--num_envs", "16", "--iters", "8"],
+    # the test objects: the protocol's banana and mug cost ~2 min of convex decomposition on a cold cache
+    # (their pick is tested above) and step slower with 4 hulls each
+    ["--hand", "allegro", "--no-demos", "--object-names", ",".join(TEST_OBJECTS), "--horizon", "20",
+     "--num_envs", "16", "--iters", "8"],
 ])
 def test_short_cpu_training_improves_return(flags, tmp_path):
     run = tmp_path / "run"

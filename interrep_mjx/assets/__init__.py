@@ -1,6 +1,6 @@
 """Objects: procedural default set and the mesh -> convex-hull pipeline."""
-from interrep_mjx.assets.pipeline import (EMBEDDED, ObjectAsset, ObjectError, closest_shapes, default_config,
+from interrep_mjx.assets.pipeline import (EMBEDDED, MeshShape, ObjectAsset, ObjectError, closest_shapes, default_config,
                                           default_objects, load_mesh, load_object_dir, load_objects, parse_names, process_mesh)
 
-__all__ = ["EMBEDDED", "ObjectAsset", "ObjectError", "closest_shapes", "default_config", "default_objects", "load_mesh",
+__all__ = ["EMBEDDED", "MeshShape", "ObjectAsset", "ObjectError", "closest_shapes", "default_config", "default_objects", "load_mesh",
            "load_object_dir", "load_objects", "parse_names", "process_mesh"]

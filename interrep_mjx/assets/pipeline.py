@@ -19,7 +19,7 @@ import json
 import logging
 import os
 from pathlib import Path
-from typing import Sequence
+from typing import NamedTuple, Sequence
 
 import ml_collections
 import numpy as np
@@ -228,9 +228,8 @@ def _load_cached(path: Path, name: str, source: str) -> ObjectAsset:
         inertia=z["inertia"], scale=float(z["scale"]), extent=z["extent"], source=source)
 
 
-def load_object_dir(path: str | os.PathLike, cfg: ml_collections.ConfigDict | None = None,
-                    names: Sequence[str] | None = None) -> list[ObjectAsset]:
-    """Processes every mesh file of a folder (sorted by name); ``names`` filters stems."""
+def _folder_meshes(path: str | os.PathLike, names: Sequence[str] | None) -> list[tuple[str, trimesh.Trimesh, str]]:
+    """(stem, mesh, file) of every mesh file of a folder, sorted by name; ``names`` filters stems."""
     path = Path(path)
     if not path.is_dir():
         raise ObjectError(f"{path}: no such object folder")
@@ -243,12 +242,11 @@ def load_object_dir(path: str | os.PathLike, cfg: ml_collections.ConfigDict | No
         files = [p for p in files if p.stem in wanted]
     if not files:
         raise ObjectError(f"{path}: no mesh files ({', '.join(MESH_SUFFIXES)})")
-    return [process_mesh(load_mesh(p), p.stem, cfg, source=str(p)) for p in files]
+    return [(p.stem, load_mesh(p), str(p)) for p in files]
 
 
-def default_objects(cfg: ml_collections.ConfigDict | None = None,
-                    names: Sequence[str] | None = None) -> list[ObjectAsset]:
-    """The embedded procedural object set, processed (``names`` selects a subset)."""
+def _embedded_meshes(names: Sequence[str] | None) -> list[tuple[str, trimesh.Trimesh, str]]:
+    """(name, mesh, "procedural:name") of the embedded procedural set; ``names`` selects a subset."""
     from interrep_mjx.assets.procedural import default_object_meshes
     meshes = default_object_meshes()
     if names is not None:
@@ -256,22 +254,53 @@ def default_objects(cfg: ml_collections.ConfigDict | None = None,
         if unknown:
             raise ObjectError(f"unknown default objects {sorted(unknown)}; have {sorted(meshes)}")
         meshes = {k: meshes[k] for k in names}
-    return [process_mesh(m, k, cfg, source=f"procedural:{k}") for k, m in meshes.items()]
+    return [(k, m, f"procedural:{k}") for k, m in meshes.items()]
+
+
+def _process(items: list[tuple[str, trimesh.Trimesh, str]], cfg: ml_collections.ConfigDict | None) -> list[ObjectAsset]:
+    return [process_mesh(mesh, name, cfg, source=source) for name, mesh, source in items]
+
+
+def load_object_dir(path: str | os.PathLike, cfg: ml_collections.ConfigDict | None = None,
+                    names: Sequence[str] | None = None) -> list[ObjectAsset]:
+    """Processes every mesh file of a folder (sorted by name); ``names`` filters stems."""
+    return _process(_folder_meshes(path, names), cfg)
+
+
+def default_objects(cfg: ml_collections.ConfigDict | None = None,
+                    names: Sequence[str] | None = None) -> list[ObjectAsset]:
+    """The embedded procedural object set, processed (``names`` selects a subset)."""
+    return _process(_embedded_meshes(names), cfg)
 
 
 EMBEDDED = "embedded"
 
 
+class MeshShape(NamedTuple):
+    """What ``closest_shapes`` compares: a name and a bounding box (3,) in any unit."""
+
+    name: str
+    extent: np.ndarray
+
+
 def load_objects(spec: str | os.PathLike | None, names: Sequence[str] | None = None,
-                 cfg: ml_collections.ConfigDict | None = None) -> list[ObjectAsset]:
+                 cfg: ml_collections.ConfigDict | None = None,
+                 closest_to: dict[str, Sequence[float]] | None = None) -> list[ObjectAsset]:
     """Objects named by a CLI/config value: None or "embedded" -> the procedural set, else a
-    folder of meshes; ``names`` keeps only those stems (in the folder's sorted order)."""
-    if spec is None or str(spec) == EMBEDDED:
-        return default_objects(cfg, names)
-    return load_object_dir(spec, cfg, names)
+    folder of meshes; ``names`` keeps only those stems (in the folder's sorted order).
+
+    closest_to: {wanted name: proportions (3,)}: only the ``closest_shapes`` pick among them, in
+    the wanted order, chosen on the raw meshes so that only the picked ones are processed.
+    """
+    items = _embedded_meshes(names) if spec is None or str(spec) == EMBEDDED else _folder_meshes(spec, names)
+    if closest_to:
+        shapes = [MeshShape(name, _repair(mesh, source).extents) for name, mesh, source in items]
+        by_name = {item[0]: item for item in items}
+        items = [by_name[s.name] for s in closest_shapes(shapes, closest_to)]
+    return _process(items, cfg)
 
 
-def closest_shapes(objects: Sequence[ObjectAsset], wanted: dict[str, Sequence[float]]) -> list[ObjectAsset]:
+def closest_shapes(objects: Sequence[ObjectAsset | MeshShape], wanted: dict[str, Sequence[float]]) -> list:
     """For each wanted name, the object of that name, else the not-yet-chosen object whose
     bounding-box proportions (sorted sides / longest side, (3,)) are closest to the wanted ones."""
     shape = lambda o: np.sort(o.extent)[::-1] / o.extent.max()
