@@ -191,8 +191,8 @@ def jit_rollout(env: GraspEnv, steps: int | None = None) -> Callable:
     """``rollout`` of env's scripted grasp, jitted: (rng, object_ids (B,), params (B, ...)) -> (final, traj).
 
     One jitted function per (env, steps), so every caller in a process (the demo generator, the
-    tests, the benchmarks) shares its compiled programs, one per batch size. XLA's persistent
-    cache cannot stand in for this: its key depends on what the process traced before."""
+    tests, the benchmarks) shares its traced and compiled programs, one per batch size; other
+    processes get the compiled ones from the persistent cache (``platform.enable_compilation_cache``)."""
     script = ScriptedGrasp(env)
     return jax.jit(lambda r, i, p: rollout(env, script, r, i, p, steps=steps))
 
