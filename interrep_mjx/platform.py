@@ -153,14 +153,19 @@ def use_canonical_cache_keys() -> bool:
     if original is None or getattr(original, "canonical_text", False):
         return original is not None
 
-    def canonicalize_ir(module, ignore_callbacks):
+    def canonicalize_ir(module, *args, **kwargs):
+        # jax's own key wherever this jax's internals differ from 0.10's (the GPU image's jax has
+        # another signature) or a callback must be scrubbed from the program first
+        remove_callbacks = getattr(cache_key, "_remove_callbacks", None)
+        if remove_callbacks is None or len(args) != 1 or kwargs or args[0] != cache_key.IgnoreCallbacks.NO:
+            return original(module, *args, **kwargs)
         with module.context:
             clone = module.operation.clone()
             passmanager.PassManager.parse("builtin.module(strip-debuginfo)").run(clone.operation)
-            clone = cache_key._remove_callbacks(clone, ignore_callbacks)
             return canonical_module_text(str(clone)).encode()
 
     canonicalize_ir.canonical_text = True
+    canonicalize_ir.original = original
     cache_key._canonicalize_ir = canonicalize_ir
     return True
 

@@ -61,3 +61,21 @@ def test_one_program_lowered_two_ways_hits_the_compile_cache(tmp_path):
     private_functions, *entries = map(int, out)
     assert private_functions == 2      # the second program really holds two copies of the helper
     assert entries == [1, 1, 2]
+
+
+def test_canonical_keys_fall_back_to_jax_own_where_its_internals_differ(monkeypatch):
+    """A jax whose key helpers differ from 0.10's (the GPU image's has another signature and no
+    _remove_callbacks) and programs with callbacks to scrub get jax's own canonical form."""
+    import jax
+    import jax.numpy as jnp
+    from jax._src import cache_key
+
+    from interrep_mjx.platform import use_canonical_cache_keys
+    assert use_canonical_cache_keys()
+    ours = cache_key._canonicalize_ir
+    module = jax.jit(lambda x: jnp.sin(x) * 2).lower(jnp.ones(3)).compiler_ir("stablehlo")
+    no, scrub = cache_key.IgnoreCallbacks.NO, cache_key.IgnoreCallbacks.ALL
+    assert ours(module, no) != ours.original(module, no)          # our text, not jax's bytecode
+    assert ours(module, scrub) == ours.original(module, scrub)
+    monkeypatch.delattr(cache_key, "_remove_callbacks")
+    assert ours(module, no) == ours.original(module, no)
