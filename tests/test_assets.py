@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import trimesh
 
-from interrep_mjx.assets import ObjectError, default_config, default_objects, load_mesh, load_object_dir, process_mesh
+from interrep_mjx.assets import ObjectError, default_config, load_mesh, load_object_dir, process_mesh
 from interrep_mjx.assets.procedural import default_object_meshes
 
 
@@ -25,9 +25,13 @@ def test_default_set_fits_mjx_and_the_hand(objects):
         assert np.all(o.com >= pts.min(0)) and np.all(o.com <= pts.max(0))
 
 
-def test_concave_object_gets_several_pieces():
-    (mug,) = default_objects(names=["mug"])
-    assert mug.num_hulls >= 3
+def test_concave_object_gets_several_pieces(tmp_path):
+    # a thick ring: concave, and CoACD splits it in ~2 s (the embedded mug takes ~80 s on a cold cache)
+    cfg = default_config()
+    cfg.cache_dir = str(tmp_path)
+    ring = process_mesh(trimesh.creation.annulus(r_min=0.02, r_max=0.035, height=0.03, sections=12), "ring", cfg)
+    assert ring.num_hulls >= 3
+    assert all(trimesh.Trimesh(v, f).is_convex for v, f in zip(ring.hull_vertices, ring.hull_faces))
 
 
 def test_box_inertia_matches_formula():
