@@ -22,6 +22,8 @@ import sys
 import tarfile
 from pathlib import Path
 
+from interrep_mjx.runs import env_config
+
 ROOT = Path(__file__).resolve().parents[1]
 PROTOCOL_ENV_STEPS = 14_400_000
 
@@ -82,7 +84,7 @@ def take_chunk(files_at: Path, protocol_dir: Path, curve: Path, note: str = "", 
         f.write(f"=== chunk {k} ({head}) ===\n{log}")
     cfg = json.loads(config)
     iters, envs = int(cfg["iters"]), int(cfg["num_envs"])
-    steps = done * envs * int(cfg.get("horizon") or 200)  # horizon null: the grasp env's 200 steps
+    steps = done * envs * int(cfg.get("horizon") or env_config(cfg).horizon)  # null: the env's own horizon
     return dict(chunk=k, iterations=done, of=iters, new_iterations=done - before, env_steps=steps,
                 protocol_share=steps / PROTOCOL_ENV_STEPS, finished=done >= iters)
 

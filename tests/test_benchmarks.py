@@ -81,11 +81,12 @@ def test_physics_settings_are_env_configs_with_a_10ms_control_step(pp):
         assert merged["timestep"] * merged["frame_skip"] == pytest.approx(0.01), name
 
 
-def _chunk(folder: Path, iterations: int, device: str = "NVIDIA H100 80GB HBM3") -> Path:
+def _chunk(folder: Path, iterations: int, device: str = "NVIDIA H100 80GB HBM3", hand: str = "adroit") -> Path:
     """A returned protocol chunk: run.tar.gz ('./'-prefixed, as `tar -C dir .` writes) and train.log."""
     folder.mkdir(parents=True)
+    config = dict(task="grasp", hand=hand, iters=141, num_envs=512, horizon=None)
     files = {"./metrics.jsonl": "".join(json.dumps(dict(iteration=i + 1)) + "\n" for i in range(iterations)),
-             "./config.json": json.dumps(dict(iters=141, num_envs=512, horizon=None)), "./curves.png": "png"}
+             "./config.json": json.dumps(config), "./curves.png": "png"}
     with tarfile.open(folder / "run.tar.gz", "w:gz") as tar:
         for name, text in files.items():
             info = tarfile.TarInfo(name)
@@ -117,3 +118,6 @@ def test_protocol_chunk_merges_in_order_and_refuses_to_go_back(pc, tmp_path):
     with pytest.raises(SystemExit, match="no run.tar.gz"):
         pc.take_chunk(tmp_path / "nothing", dest, curve)
     assert (dest / "train.log").read_text() == log  # a refused chunk changes nothing
+    # a null horizon counts the env's own: 60 steps for the Allegro protocol
+    allegro = pc.take_chunk(_chunk(tmp_path / "a1", 10, hand="allegro"), tmp_path / "allegro", curve)
+    assert allegro["env_steps"] == 10 * 512 * 60
