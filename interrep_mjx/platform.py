@@ -156,8 +156,8 @@ def use_canonical_cache_keys() -> bool:
     def canonicalize_ir(module, *args, **kwargs):
         # jax's own key wherever this jax's internals differ from 0.10's (the GPU image's jax has
         # another signature) or a callback must be scrubbed from the program first
-        remove_callbacks = getattr(cache_key, "_remove_callbacks", None)
-        if remove_callbacks is None or len(args) != 1 or kwargs or args[0] != cache_key.IgnoreCallbacks.NO:
+        if (not hasattr(cache_key, "_remove_callbacks") or len(args) != 1 or kwargs
+                or args[0] != cache_key.IgnoreCallbacks.NO):
             return original(module, *args, **kwargs)
         with module.context:
             clone = module.operation.clone()
