@@ -1,4 +1,5 @@
-"""CPU compile and run time of the Adroit grasp env's jit(vmap(step)) under this process's XLA_FLAGS.
+"""CPU compile and run time of the Adroit grasp env's jit(vmap(step)) (or, with --program rollout,
+of the scripted grasp's lax.scan rollout) under this process's XLA_FLAGS.
 
 The test suite is compile-bound on the CPU, so its length follows how fast XLA compiles MJX
 programs. Per batch: trace + lower, compile (persistent cache off), then --steps env steps.
@@ -20,6 +21,7 @@ import jax
 import jax.numpy as jnp
 
 from interrep_mjx.assets import default_objects
+from interrep_mjx.demos.scripted import default_params, jit_rollout
 from interrep_mjx.envs import make_env
 
 
@@ -27,14 +29,30 @@ def measure(env, batch: int, steps: int) -> dict:
     """Seconds to trace + lower, compile and run ``steps`` env steps of batch worlds; qpos sum as a check."""
     state = jax.jit(jax.vmap(env.reset))(jax.random.split(jax.random.PRNGKey(0), batch))
     action = 0.3 * jnp.ones((batch, env.action_size))
+
+    def run_steps(run):
+        s = state
+        for _ in range(steps):
+            s = run(s, action)
+        return s
+
+    return _timed(jax.jit(jax.vmap(env.step)), (state, action), steps, run_steps, batch)
+
+
+def measure_rollout(env, batch: int, steps: int) -> dict:
+    """The same for the scripted grasp's ``steps``-step rollout (one lax.scan over env steps), run once."""
+    params = jax.tree.map(lambda x: jnp.broadcast_to(x, (batch,) + jnp.shape(x)), default_params())
+    args = (jax.random.PRNGKey(0), jnp.zeros(batch, jnp.int32), params)
+    return _timed(jit_rollout(env, steps), args, steps, lambda run: run(*args)[0], batch)
+
+
+def _timed(fn, args, steps: int, run_all, batch: int) -> dict:
     t0 = time.perf_counter()
-    lowered = jax.jit(jax.vmap(env.step)).lower(state, action)
+    lowered = fn.lower(*args)
     t1 = time.perf_counter()
-    step = lowered.compile()
+    run = lowered.compile()
     t2 = time.perf_counter()
-    for _ in range(steps):
-        state = step(state, action)
-    jax.block_until_ready(state)
+    state = jax.block_until_ready(run_all(run))
     t3 = time.perf_counter()
     return dict(batch=batch, steps=steps, lower_s=t1 - t0, compile_s=t2 - t1, run_s=t3 - t2,
                 qpos_sum=float(state.data.qpos.sum()))
@@ -44,6 +62,8 @@ def main(argv=None) -> dict:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--batches", default="3,32", help="comma list of world counts")
     p.add_argument("--steps", type=int, default=100)
+    p.add_argument("--program", default="step", choices=["step", "rollout"],
+                   help="jit(vmap(step)), or the scripted grasp's --steps-step rollout (one lax.scan)")
     p.add_argument("--name", default="default", help="result file cpu_compile_NAME.json")
     p.add_argument("--out", default=None)
     args = p.parse_args(argv)
@@ -52,9 +72,9 @@ def main(argv=None) -> dict:
     env = make_env("adroit_grasp", default_objects(names=("sphere_medium", "box_small")), dict(num_slots=2))
     rows = []
     for b in (int(x) for x in args.batches.split(",")):
-        rows.append(measure(env, b, args.steps))
+        rows.append((measure if args.program == "step" else measure_rollout)(env, b, args.steps))
         print(rows[-1], flush=True)
-    payload = dict(device=info, rows=rows)
+    payload = dict(device=info, program=args.program, rows=rows)
     _common.write_json(f"cpu_compile_{args.name}.json", payload, args.out)
     return payload
 
