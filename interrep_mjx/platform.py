@@ -18,6 +18,7 @@ workers) each get a core of their own.
 
 from __future__ import annotations
 
+import functools
 import glob
 import hashlib
 import os
@@ -125,16 +126,14 @@ def canonical_module_text(text: str) -> str:
             (tail if funcs else head).append(line)
     private = {name for vis, name in funcs if vis == "private"}
     bodies = {name: "\n".join(body) for (vis, name), body in funcs.items()}
-    ids: dict[str, str] = {}
-
-    def canonical_body(name: str) -> str:
+    @functools.cache
+    def canonical_body(name: str) -> str:  # its own and its callees' names replaced
         body = bodies[name].replace(f"@{name}(", "@SELF(", 1) if name in private else bodies[name]
         return _SYMBOL.sub(lambda s: "@f" + canonical_id(s.group(1)) if s.group(1) in private else s.group(0), body)
 
+    @functools.cache
     def canonical_id(name: str) -> str:
-        if name not in ids:
-            ids[name] = hashlib.sha256(canonical_body(name).encode()).hexdigest()[:24]
-        return ids[name]
+        return hashlib.sha256(canonical_body(name).encode()).hexdigest()[:24]
 
     return "\n".join(head + sorted({canonical_body(name) for name in bodies}) + tail)
 
