@@ -125,10 +125,13 @@ class ScriptedGrasp:
         offset = jnp.array([c * off[0] - s * off[1], s * off[0] + c * off[1], off[2]])
         centre = state.obs["object_pos"] + jnp.array([0.0, 0.0, 0.5]) * self._height(state)
         grasp = centre + offset
-        q0 = state.data.qpos[: self._n_arm]
-        q_grasp = self._ik(state, grasp, yaw, q0)
-        q_above = self._ik(state, grasp + jnp.array([0.0, 0.0, self.phases["approach_height"]]), yaw,
-                           q_grasp)
+        above = grasp + jnp.array([0.0, 0.0, self.phases["approach_height"]])
+
+        def solve(q, target):  # grasp from the reset pose, then above from grasp: one IK in the program
+            q = self._ik(state, target, yaw, q)
+            return q, q
+
+        _, (q_grasp, q_above) = jax.lax.scan(solve, state.data.qpos[: self._n_arm], jnp.stack([grasp, above]))
         return ScriptState(q_above=q_above, q_grasp=q_grasp, q_lift=q_grasp, integral=jnp.zeros(3))
 
     def _height(self, state: State) -> jax.Array:
