@@ -31,9 +31,12 @@
 #     takes it (and train.log, metrics, curve) into the repo; commit that. The
 #     compile cache (> 16 MiB) cannot come back: a chunk on a fresh machine compiles for ~80-120 s, one on the
 #     machine still warm from the last chunk reuses .gpu_live/
+#   bash benchmarks/gpu_session.sh worlds       # the protocol's pipeline rate by worlds per iteration: train.py
+#     for ITERS (default 3) iterations at each of WORLDS (default "1024 512") on the protocol's demos; per size
+#     $OUT/train_<N>w.log, metrics_<N>w.jsonl, config_<N>w.json. Iteration 1 compiles, the rest are the steady rate
 # Needs the carried .whl (mujoco, mujoco-mjx, ...), .cache (processed objects, demos) and .gl (EGL).
 set -u
-jobs="throughput flags solver encoder profile hlo physics mae train compare protocol"
+jobs="throughput flags solver encoder profile hlo physics mae train compare protocol worlds"
 [ $# -ge 1 ] || { echo "usage: gpu_session.sh JOB... (JOB: $jobs)"; exit 2; }
 for job in "$@"; do  # check every name before spending device time on any
   [[ " $jobs " == *" $job "* ]] || { echo "unknown job $job (jobs: $jobs)"; exit 2; }
@@ -61,7 +64,7 @@ ab() {  # ab FLAGS_A FLAGS_B SETTING_A SETTING_B: the 256-world pipeline and its
 adroit_train() {  # adroit_train ENCODER ITERS MINUTES TIMEOUT [more train.py flags]: DAPG + InterRep, 256 worlds
   timeout "$4" python train.py --hand adroit --num_envs "${TRAIN_ENVS:-256}" --iters "$2" --max_minutes "$3" \
      --checkpoint_every 5 --encoder "$1" --demos "${DEMOS:-.cache/demos_embedded.npz}" --out "${RUN_DIR:-/tmp/run}" "${@:5}" \
-     2>&1 | quiet | tee "$OUT/train.log"
+     2>&1 | quiet | tee "${TRAIN_LOG:-$OUT/train.log}"
 }
 for job in "$@"; do
 case $job in
@@ -129,6 +132,13 @@ protocol)
   # the tarball holds the run less its older checkpoints: the latest one is all a resume reads
   latest=$(ls .gpu_live/run/checkpoints | grep -E '^[0-9]+$' | sort -n | tail -n 1)
   tar czf "$OUT/run.tar.gz" -C .gpu_live/run $(cd .gpu_live/run && ls | grep -v '^checkpoints$') "checkpoints/$latest" ;;
+worlds)
+  for n in ${WORLDS:-1024 512}; do
+    TRAIN_ENVS=$n DEMOS=${DEMOS:-benchmarks/results/protocol_512w/demos.npz} RUN_DIR=/tmp/worlds_$n \
+       TRAIN_LOG=$OUT/train_${n}w.log adroit_train random "${ITERS:-3}" "${TRAIN_MIN:-6}" "${T_TRAIN:-330}" \
+       --checkpoint_every 1
+    cp /tmp/worlds_$n/metrics.jsonl "$OUT/metrics_${n}w.jsonl"; cp /tmp/worlds_$n/config.json "$OUT/config_${n}w.json"
+  done ;;
 esac
 done
 true
