@@ -62,8 +62,9 @@ ab() {  # ab FLAGS_A FLAGS_B SETTING_A SETTING_B: the 256-world pipeline and its
   done
 }
 adroit_train() {  # adroit_train ENCODER ITERS MINUTES TIMEOUT [more train.py flags]: DAPG + InterRep, 256 worlds
+  # (TRAIN_ENVS, DEMOS, RUN_DIR, TRAIN_LOG, CKPT_EVERY override the defaults)
   timeout "$4" python train.py --hand adroit --num_envs "${TRAIN_ENVS:-256}" --iters "$2" --max_minutes "$3" \
-     --checkpoint_every 5 --encoder "$1" --demos "${DEMOS:-.cache/demos_embedded.npz}" --out "${RUN_DIR:-/tmp/run}" "${@:5}" \
+     --checkpoint_every "${CKPT_EVERY:-5}" --encoder "$1" --demos "${DEMOS:-.cache/demos_embedded.npz}" --out "${RUN_DIR:-/tmp/run}" "${@:5}" \
      2>&1 | quiet | tee "${TRAIN_LOG:-$OUT/train.log}"
 }
 for job in "$@"; do
@@ -135,8 +136,7 @@ protocol)
 worlds)
   for n in ${WORLDS:-1024 512}; do
     TRAIN_ENVS=$n DEMOS=${DEMOS:-benchmarks/results/protocol_512w/demos.npz} RUN_DIR=/tmp/worlds_$n \
-       TRAIN_LOG=$OUT/train_${n}w.log adroit_train random "${ITERS:-3}" "${TRAIN_MIN:-6}" "${T_TRAIN:-330}" \
-       --checkpoint_every 1
+       TRAIN_LOG=$OUT/train_${n}w.log CKPT_EVERY=1 adroit_train random "${ITERS:-3}" "${TRAIN_MIN:-6}" "${T_TRAIN:-330}"
     cp /tmp/worlds_$n/metrics.jsonl "$OUT/metrics_${n}w.jsonl"; cp /tmp/worlds_$n/config.json "$OUT/config_${n}w.json"
   done ;;
 esac
