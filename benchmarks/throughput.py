@@ -46,7 +46,8 @@ def pipeline_rate(env, encoder, num_envs: int, feature: str = "interrep") -> dic
     cfg = default_config()
     cfg.update(algo="dapg", use_demos=False, num_envs=num_envs, num_iters=1)
     fns = make_train(cfg, env, observer)
-    params = init_params(fns.nets, jax.random.PRNGKey(0), observer.pro_dim, observer.vis_dim, env.action_size)
+    params = init_params(fns.nets, jax.random.PRNGKey(0), observer.pro_dim, observer.vis_dim, env.action_size,
+                         fns.log_std0)
     runner = fns.init(jax.random.PRNGKey(1), params, Normalizer.identity(observer.pro_dim, observer.vis_dim),
                       encoder.variables)
     update = jax.jit(fns.update)

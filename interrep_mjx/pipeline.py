@@ -14,16 +14,20 @@ import numpy as np
 from mujoco import mjx
 
 from interrep_mjx.demos.dataset import DemoSet
-from interrep_mjx.features import make_visual_pipeline, uses_vision, visual_dim
+from interrep_mjx.features import is_privileged, make_visual_pipeline, uses_vision, visual_dim
 from interrep_mjx.render import Renderer
-from interrep_mjx.rl.rollout import Observer
+from interrep_mjx.rl.rollout import Observer, Starts
 from interrep_mjx.rl.train import Demos
 from interrep_mjx.vision.encoder import Encoder
 
 
 def build_observer(env, feature: str, encoder: Encoder | None, render_every: int = 5, m: int = 64,
                    n: int = 256, space: str = "image") -> tuple[Observer, Renderer | None]:
-    """Observer (and renderer) for a GraspEnv: f_pro from the env, f_vis from render+encoder."""
+    """Observer (and renderer) for a GraspEnv: f_pro from the env, f_vis from render+encoder
+    (or, for the ``state`` feature, the env's true state)."""
+    if is_privileged(feature):
+        state_dim = env.observation_size("state")
+        return Observer(env.num_pro, state_dim - env.num_pro, render_every, None, privileged=True), None
     if not uses_vision(feature):
         return Observer(env.num_pro, 0, render_every, None), None
     if encoder is None:
@@ -39,8 +43,12 @@ def demo_inputs(env, observer: Observer, demos: DemoSet, aux, key: jax.Array, ba
     every = observer.render_every
     pro = jnp.asarray(demos.f_pro.reshape(d * t, -1))
     act = jnp.asarray(demos.action.reshape(d * t, -1))
+    starts = demo_starts(env, demos) if hasattr(env, "placement") else None
+    if observer.privileged:
+        obs = jax.jit(jax.vmap(env.episode_observations))(jnp.asarray(demos.qpos), jnp.asarray(demos.object_id))
+        return Demos(pro, obs["state"][..., observer.pro_dim:].reshape(d * t, -1), act, starts)
     if observer.visual is None or observer.vis_dim == 0:
-        return Demos(pro, jnp.zeros((d * t, 0)), act)
+        return Demos(pro, jnp.zeros((d * t, 0)), act, starts)
     ticks = np.arange(0, t, every)
     qpos = demos.qpos[:, ticks].reshape(-1, demos.qpos.shape[-1])      # (d * ticks, nq)
     ids = np.repeat(demos.object_id, len(ticks))
@@ -60,4 +68,10 @@ def demo_inputs(env, observer: Observer, demos: DemoSet, aux, key: jax.Array, ba
         out.append(np.asarray(vis_of(jnp.asarray(q), jnp.asarray(o, jnp.int32), jax.random.fold_in(key, i)))[:batch - pad])
     vis = np.concatenate(out).reshape(d, len(ticks), -1)
     vis = np.repeat(vis, every, axis=1)[:, :t]                            # hold for render_every steps
-    return Demos(pro, jnp.asarray(vis.reshape(d * t, -1)), act)
+    return Demos(pro, jnp.asarray(vis.reshape(d * t, -1)), act, starts)
+
+
+def demo_starts(env, demos: DemoSet) -> Starts:
+    """The episode starts (object, placement) of a DemoSet's demos, for ``collect(starts=...)``."""
+    xy, yaw = jax.vmap(env.placement)(jnp.asarray(demos.qpos[:, 0]))
+    return Starts(jnp.asarray(demos.object_id, jnp.int32), xy, yaw)

@@ -35,13 +35,25 @@ def physics_defaults(task: str, hand: str) -> dict:
     return physics_of(default_env_config(TASK_ENVS[task].format(hand=hand)))
 
 
+def hand_scene_digest(hand: str) -> str:
+    """``envs.scene.scene_digest`` of a hand's scene (recorded in the demos made in it)."""
+    from interrep_mjx.envs.hands import hand_spec
+    from interrep_mjx.envs.scene import scene_digest, scene_path
+    return scene_digest(scene_path(hand_spec(hand)["scene"]))
+
+
 def check_demo_physics(demo_meta: dict, env_cfg, path) -> None:
     """SystemExit where a demo file was made under other physics than the run steps (files that did
-    not record it were made under LEGACY_PHYSICS): their actions would not replay the same."""
+    not record it were made under LEGACY_PHYSICS), or in another version of the hand's scene (files
+    that did not record it predate the damped arm): their actions would not replay the same."""
+    regenerate = "regenerate them (python -m interrep_mjx.demos.generate) or leave out --demos"
     made, now = demo_meta.get("physics", LEGACY_PHYSICS), physics_of(env_cfg)
     if made != now:
-        raise SystemExit(f"demos {path} were made under physics {made}, this run steps {now}: regenerate "
-                         "them (python -m interrep_mjx.demos.generate) or leave out --demos")
+        raise SystemExit(f"demos {path} were made under physics {made}, this run steps {now}: {regenerate}")
+    scene = hand_scene_digest(env_cfg.hand)
+    if demo_meta.get("scene") != scene:
+        raise SystemExit(f"demos {path} were made in scene {demo_meta.get('scene', 'of before 2026-12-16')}, "
+                         f"this run's {env_cfg.hand} scene is {scene}: {regenerate}")
 
 
 def physics_for_resume(saved: dict, physics: dict, overridden: bool) -> dict:
@@ -52,15 +64,53 @@ def physics_for_resume(saved: dict, physics: dict, overridden: bool) -> dict:
     return saved.get("physics", LEGACY_PHYSICS)
 
 
+OVERRIDE_TARGETS = ("env", "train")  # train.py --set env.KEY=VALUE / train.KEY=VALUE
+
+
+def parse_override(item: str) -> tuple[str, str, object]:
+    """'env.reward_config.scales.dist=0.2' -> ('env', 'reward_config.scales.dist', 0.2). VALUE is JSON
+    or a Python literal (true, False, 0.5, [1, 2]), else a string. ValueError on a malformed item."""
+    import ast
+    import json
+    key, sep, raw = item.partition("=")
+    target, dot, path = key.strip().partition(".")
+    if not sep or not dot or not path or target not in OVERRIDE_TARGETS:
+        raise ValueError(f"--set {item!r}: expected env.KEY=VALUE or train.KEY=VALUE")
+    for parse in (json.loads, ast.literal_eval):
+        try:
+            return target, path, parse(raw)
+        except (ValueError, SyntaxError):
+            pass
+    return target, path, raw
+
+
+def apply_overrides(cfg, overrides: dict, target: str):
+    """Sets the dotted keys of overrides ({path: value}) on ConfigDict cfg (the ``target`` config);
+    SystemExit for a key it does not have or a value of another type."""
+    for path, value in overrides.items():
+        *parents, leaf = path.split(".")
+        node = cfg
+        for name in parents:
+            node = node.get(name) if hasattr(node, "get") else None
+        if node is None or not hasattr(node, "get") or leaf not in node:
+            raise SystemExit(f"--set {target}.{path}: the {target} config has no such key")
+        try:
+            node[leaf] = value
+        except TypeError as e:
+            raise SystemExit(f"--set {target}.{path}={value!r}: {e}") from None
+    return cfg
+
+
 def env_config(config: dict):
-    """The ConfigDict of a hand-task run's env: the env's defaults with the run's hand, horizon and
-    physics (``LEGACY_PHYSICS`` for runs that did not record it)."""
+    """The ConfigDict of a hand-task run's env: the env's defaults with the run's hand, horizon,
+    physics (``LEGACY_PHYSICS`` for runs that did not record it) and ``--set env.*`` overrides."""
     from interrep_mjx.envs import default_config as default_env_config
     cfg = default_env_config(TASK_ENVS[config["task"]].format(hand=config["hand"]))
     cfg.hand = config["hand"]
     if config["horizon"]:
         cfg.horizon = config["horizon"]
     cfg.update(config.get("physics", LEGACY_PHYSICS))
+    apply_overrides(cfg, config.get("overrides", {}).get("env", {}), "env")
     return cfg
 
 
@@ -74,6 +124,7 @@ def build(config: dict, run_dir: Path, log=print, mesh=None):
     from interrep_mjx.demos.dataset import load_demos, remap_objects, save_demos
     from interrep_mjx.demos.generate import generate_demos
     from interrep_mjx.envs import make_env, uses_object_set
+    from interrep_mjx.features import uses_vision
     from interrep_mjx.pipeline import build_observer, demo_inputs
     from interrep_mjx.rl import Observer, default_config, make_train
     from interrep_mjx.vision import make_encoder
@@ -81,6 +132,9 @@ def build(config: dict, run_dir: Path, log=print, mesh=None):
     train_cfg = default_config()
     train_cfg.update(algo=config["algo"], num_envs=config["num_envs"], num_iters=config["iters"],
                      use_demos=not config["no_demos"])
+    if config.get("init_std"):
+        train_cfg.update(init_std_arm=config["init_std"][0], init_std_hand=config["init_std"][1])
+    apply_overrides(train_cfg, config.get("overrides", {}).get("train", {}), "train")
     if config["task"] == "point_reach":
         env = make_env("point_reach", config=({"horizon": config["horizon"]} if config["horizon"] else None))
         observer = Observer(6, 0)
@@ -100,7 +154,7 @@ def build(config: dict, run_dir: Path, log=print, mesh=None):
     env = make_env(env_name, objects, env_cfg)
     log(f"env {env_name}: {env.num_objects} objects, {env.action_size} actions, horizon {env.horizon}")
     encoder = None
-    if config["feature"] != "proprio":
+    if uses_vision(config["feature"]):
         dtype = jnp.bfloat16 if gpu_expected() else jnp.float32
         weights = None if config["encoder"] == "random" else config["encoder"]
         encoder = make_encoder(config["encoder_kind"], weights, dtype=dtype,
@@ -131,8 +185,9 @@ def build(config: dict, run_dir: Path, log=print, mesh=None):
 
 
 def init_runners(fns, observer, env, demos, aux, seeds, bc_epochs, bc_lr, log=print):
-    """Runner states of every seed, (seeds, ...): fresh policy and value nets, the observation
-    normaliser fitted to the demos (if any), then bc_epochs of behaviour cloning (0: none)."""
+    """(runner states of every seed (seeds, ...), BC losses {bc/loss_first, bc/loss_last} or {}): fresh
+    policy and value nets, the observation normaliser fitted to the demos (if any), then bc_epochs of
+    behaviour cloning (0: none)."""
     import jax
     import jax.numpy as jnp
     from interrep_mjx.demos.bc import behaviour_clone
@@ -143,7 +198,7 @@ def init_runners(fns, observer, env, demos, aux, seeds, bc_epochs, bc_lr, log=pr
 
     def one(seed):
         key = jax.random.PRNGKey(seed)
-        params = init_params(fns.nets, key, observer.pro_dim, observer.vis_dim, env.action_size)
+        params = init_params(fns.nets, key, observer.pro_dim, observer.vis_dim, env.action_size, fns.log_std0)
         norm = Normalizer.identity(observer.pro_dim, observer.vis_dim)
         bc = jnp.zeros(max(bc_epochs, 1))
         if demos is not None:
@@ -154,9 +209,34 @@ def init_runners(fns, observer, env, demos, aux, seeds, bc_epochs, bc_lr, log=pr
         return fns.init(jax.random.fold_in(key, 2), params, norm, None), bc
 
     runners, bc = jax.jit(jax.vmap(one))(jnp.asarray(seeds))
-    if clone:
-        log(f"BC: loss {float(bc[:, 0].mean()):.4f} -> {float(bc[:, -1].mean()):.4f} over {bc.shape[1]} epochs")
-    return runners
+    if not clone:
+        return runners, {}
+    loss = {"bc/loss_first": float(bc[:, 0].mean()), "bc/loss_last": float(bc[:, -1].mean())}
+    log(f"BC: loss {loss['bc/loss_first']:.4f} -> {loss['bc/loss_last']:.5f} over {bc.shape[1]} epochs")
+    return runners, loss
+
+
+def bc_check(fns, env, runners, demos, aux, num_envs: int, key) -> dict:
+    """Closed-loop, deterministic success of every seed's (cloned) policy (iteration 0 of a run):
+    from the demos' own starts, and at random placements of every object (num_envs worlds, objects
+    in turn). Returns the mean over seeds of each: bc/success_demo_starts, bc/success_random."""
+    import jax
+    import jax.numpy as jnp
+    from interrep_mjx.rl.rollout import Starts
+
+    ids = jnp.arange(num_envs) % env.num_objects
+    placed = jax.vmap(env.reset)(jax.random.split(jax.random.fold_in(key, 1), num_envs), ids)
+    xy, yaw = jax.vmap(env.placement)(placed.data.qpos)
+    d = demos.starts
+    starts = Starts(jnp.concatenate([d.object_id, ids]), jnp.concatenate([d.xy, xy]), jnp.concatenate([d.yaw, yaw]))
+
+    @jax.jit
+    def run(r):
+        return fns.evaluate(r.params, r.norm, key, starts.object_id, aux, starts=starts)[0]
+
+    success = jax.vmap(run)(runners)                       # (seeds, D + num_envs)
+    n = d.object_id.shape[0]
+    return {"bc/success_demo_starts": float(success[:, :n].mean()), "bc/success_random": float(success[:, n:].mean())}
 
 
 def load_run(run_dir: str | Path, overrides: dict | None = None, log=lambda m: None) -> dict:
@@ -166,6 +246,6 @@ def load_run(run_dir: str | Path, overrides: dict | None = None, log=lambda m: N
     run_dir = Path(run_dir)
     config = {**ck.read_config(run_dir), **(overrides or {}), "no_demos": True}  # no demos needed
     env, observer, fns, _, aux, _, _ = build(config, run_dir, log)
-    like = init_runners(fns, observer, env, None, aux, config["seeds"], 0, 0.0, log)
+    like, _ = init_runners(fns, observer, env, None, aux, config["seeds"], 0, 0.0, log)
     step, runners = ck.restore_state(run_dir, like)
     return dict(config=config, env=env, observer=observer, fns=fns, runners=runners, aux=aux, iteration=step)

@@ -23,8 +23,8 @@ from interrep_mjx.assets import EMBEDDED, parse_names
 from interrep_mjx.platform import enable_compilation_cache, gpu_expected, init_distributed
 from interrep_mjx.features.registry import FEATURES
 from interrep_mjx.envs.hands import HANDS
-from interrep_mjx.runs import (TASK_ENVS, TASKS_WITHOUT_DEMOS, build, init_runners, physics_defaults,
-                              physics_for_resume)
+from interrep_mjx.runs import (TASK_ENVS, TASKS_WITHOUT_DEMOS, bc_check, build, init_runners, parse_override,
+                              physics_defaults, physics_for_resume)
 
 
 # train.py flags that set the run's physics: (flag, env config key)
@@ -61,6 +61,12 @@ def parse_args(argv=None) -> argparse.Namespace:
                    help="line-search iterations per solver iteration (default: the env's)")
     p.add_argument("--bc_epochs", type=int, default=200)
     p.add_argument("--bc_lr", type=float, default=1e-5)
+    p.add_argument("--set", action="append", default=[], metavar="env.KEY=VALUE|train.KEY=VALUE",
+                   help="override one entry of the env's or the trainer's config (repeatable), e.g. "
+                        "--set env.dist_clip=0.5 --set train.npg_delta=0.1; recorded in the run")
+    p.add_argument("--init_std", default=None,
+                   help="ARM,HAND: the policy's initial exploration std on arm and hand actions "
+                        "(default: the env's, Adroit/Allegro grasp 0.03,0.1; mjrl and the paper: 1,1)")
     p.add_argument("--demo_candidates", type=int, default=8, help="scripted candidates per object")
     p.add_argument("--checkpoint_every", type=int, default=10)
     p.add_argument("--devices", type=int, default=None,
@@ -93,6 +99,23 @@ def parse_args(argv=None) -> argparse.Namespace:
         p.error(f"--process_id must be in [0, {args.num_processes}), got {args.process_id}")
     if args.iters is None:
         args.iters = 900 if gpu_expected() else 2
+    if args.iters < 1:
+        p.error(f"--iters must be >= 1, got {args.iters}")
+    args.overrides = {}
+    for item in args.set:
+        try:
+            target, path, value = parse_override(item)
+        except ValueError as e:
+            p.error(str(e))
+        args.overrides.setdefault(target, {})[path] = value
+    args.init_std_pair = None
+    if args.init_std is not None:
+        try:
+            args.init_std_pair = [float(v) for v in args.init_std.split(",")]
+        except ValueError:
+            args.init_std_pair = []
+        if len(args.init_std_pair) != 2 or min(args.init_std_pair) <= 0:
+            p.error(f"--init_std must be two positive numbers ARM,HAND, got {args.init_std!r}")
     if args.task == "point_reach":
         args.feature = "proprio"
     if args.task in TASKS_WITHOUT_DEMOS:
@@ -117,7 +140,23 @@ def run_config(args) -> dict:
                 demos=args.demos, no_demos=args.no_demos, encoder=args.encoder, encoder_kind=args.encoder_kind,
                 iters=args.iters, num_envs=args.num_envs, seeds=args.seed_list, horizon=args.horizon,
                 image_size=args.image_size, physics=args.physics, bc_epochs=args.bc_epochs, bc_lr=args.bc_lr,
+                init_std=args.init_std_pair, **({"overrides": args.overrides} if args.overrides else {}),
                 demo_candidates=args.demo_candidates, checkpoint_every=args.checkpoint_every)
+
+
+def progress_line(row: dict) -> str:
+    """The train log's diagnostics of one metrics row: restarts, lift, reward terms (mean per step),
+    policy std, value fit."""
+    parts = [f"resets {row['physics_resets']:.0f}"]
+    if "env/lift_height_max" in row:
+        parts.append(f"lift max {100 * row['env/lift_height_max']:.1f} cm")
+    parts += [f"{k[len('env/reward/'):]} {v:.3f}" for k, v in row.items()
+              if k.startswith("env/reward/") and not k.endswith("_per_seed")]
+    if "policy_std_arm" in row:
+        parts.append(f"std arm/hand {row['policy_std_arm']:.3f}/{row['policy_std_hand']:.3f}")
+    if "explained_variance" in row:
+        parts.append(f"value EV {row['explained_variance']:.2f}")
+    return "  ".join(parts)
 
 
 def main(argv=None) -> int:
@@ -161,13 +200,20 @@ def main(argv=None) -> int:
     env, observer, fns, demos, aux, encoder, train_cfg = build(config, run_dir, log, mesh)
     seeds = args.seed_list
     bc_epochs = 0 if args.resume or demos is None else args.bc_epochs  # a resume restores the BC'd policy
-    runners = init_runners(fns, observer, env, demos, aux, seeds, bc_epochs, args.bc_lr, log)
+    runners, bc_loss = init_runners(fns, observer, env, demos, aux, seeds, bc_epochs, args.bc_lr, log)
     start = 0
     if args.resume:
         start, runners = ck.restore_state(run_dir, runners)
         if primary:
             ck.truncate_metrics(run_dir, start)
         log(f"resumed from iteration {start}")
+    elif demos is not None and demos.starts is not None:  # iteration 0: the clone, closed loop
+        row = {"iteration": 0, **bc_loss, **bc_check(fns, env, runners, demos, aux, args.num_envs,
+                                                      jax.random.PRNGKey(args.seed_list[0] + 99))}
+        log(f"BC clone, deterministic: success {100 * row['bc/success_demo_starts']:.1f}% from the demo starts, "
+            f"{100 * row['bc/success_random']:.1f}% at random placements")
+        if primary:
+            ck.append_metrics(run_dir, [row])
     chunk = max(1, min(args.checkpoint_every, args.iters))
 
     @jax.jit
@@ -195,7 +241,7 @@ def main(argv=None) -> int:
         dt = time.time() - t0
         rows = []
         for j in range(n):
-            row = {"iteration": it + j + 1}
+            row = {"iteration": it + j + 1, "env_steps": steps_per_iter * (it + j + 1)}
             for k, v in m.items():
                 row[k] = float(v[:, j].mean())
                 row[f"{k}_per_seed"] = v[:, j].tolist()
@@ -208,8 +254,7 @@ def main(argv=None) -> int:
         eta = (args.iters - it) * dt / n
         last = rows[-1]
         log(f"iter {it}/{args.iters}  {rate:,.0f} env-steps/s  return {last['episode_return']:.2f}  "
-            f"success {100 * last['success_rate']:.1f}%  resets {last['physics_resets']:.0f}  "
-            f"ETA {eta / 60:.1f} min")
+            f"success {100 * last['success_rate']:.1f}%  {progress_line(last)}  ETA {eta / 60:.1f} min")
     if primary:
         ck.plot_curves(run_dir)
     done = "done" if it >= args.iters else "stopped (resume with --resume)"

@@ -19,20 +19,22 @@ import numpy as np
 
 from interrep_mjx.demos.dataset import DemoSet, save_demos
 from interrep_mjx.demos.scripted import default_params, jit_rollout, sample_params
-from interrep_mjx.runs import physics_of
+from interrep_mjx.runs import hand_scene_digest, physics_of
 
 
 def generate_demos(env, key: jax.Array, candidates: int = 16, keep: int = 8, batch: int = 1024,
-                   steps: int | None = None, verbose: bool = True) -> DemoSet:
+                   steps: int | None = None, verbose: bool = True, noise: tuple[float, float] | None = None
+                   ) -> DemoSet:
     """Scripted-grasp search over all objects of env; returns the successful rollouts
     (at most ``keep`` per object, ``steps`` long, default the horizon) and per-object
-    success rates in meta."""
+    success rates in meta. noise (arm, hand): DART action noise of the rollouts (see
+    ``scripted.rollout``; the recorded actions are the clean ones), recorded in meta."""
     n_obj = env.num_objects
     ids = np.repeat(np.arange(n_obj), candidates)
     k_params, k_roll = jax.random.split(key)
     params = sample_params(k_params, len(ids))
     first = jax.tree.map(lambda d, p: p.at[::candidates].set(d), default_params(), params)  # one default each
-    run = jit_rollout(env, steps)
+    run = jit_rollout(env, steps, None if noise is None else tuple(map(float, noise)))
     out = dict(qpos=[], f_pro=[], action=[], success=[])
     t0 = time.time()
     for start in range(0, len(ids), batch):
@@ -53,7 +55,9 @@ def generate_demos(env, key: jax.Array, candidates: int = 16, keep: int = 8, bat
     rates = {name: float(cat["success"][ids == i].mean()) for i, name in enumerate(env.bank.names)}
     chosen = np.concatenate([np.flatnonzero(cat["success"] & (ids == i))[:keep] for i in range(n_obj)])
     meta = dict(hand=env.config.hand, horizon=env.horizon, generator="scripted_grasp_search",
-                candidates_per_object=candidates, success_rate=rates, physics=physics_of(env.config))
+                candidates_per_object=candidates, success_rate=rates, physics=physics_of(env.config),
+                scene=hand_scene_digest(env.config.hand),
+                noise=None if noise is None else dict(arm=float(noise[0]), hand=float(noise[1])))
     return DemoSet(list(env.bank.names), ids[chosen].astype(np.int32), cat["qpos"][chosen],
                    cat["f_pro"][chosen], cat["action"][chosen], cat["success"][chosen], meta)
 
@@ -71,13 +75,22 @@ def main(argv=None) -> None:
     p.add_argument("--keep", type=int, default=8, help="demos kept per object")
     p.add_argument("--batch", type=int, default=1024)
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--noise", default=None, help="ARM,HAND: DART action noise std of the rollouts (default none)")
     args = p.parse_args(argv)
+    noise = None
+    if args.noise:
+        try:
+            noise = tuple(float(v) for v in args.noise.split(","))
+        except ValueError:
+            noise = ()
+        if len(noise) != 2 or min(noise) < 0:
+            p.error(f"--noise must be two numbers >= 0, ARM,HAND; got {args.noise!r}")
     try:
         objects = load_objects(args.objects, parse_names(args.object_names))
     except ObjectError as e:
         p.error(str(e))
     env = make_env(f"{args.hand}_grasp", objects)
-    demos = generate_demos(env, jax.random.PRNGKey(args.seed), args.candidates, args.keep, args.batch)
+    demos = generate_demos(env, jax.random.PRNGKey(args.seed), args.candidates, args.keep, args.batch, noise=noise)
     path = save_demos(args.out, demos)
     for name, rate in demos.meta["success_rate"].items():
         print(f"{name:24s} scripted success {100 * rate:5.1f} %")

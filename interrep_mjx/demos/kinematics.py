@@ -43,11 +43,12 @@ def solve_site_ik(model: mjx.Model, data: mjx.Data, site_id: int, target: jax.Ar
     return q, jnp.linalg.norm(pos(q[free], q) - target)
 
 
-def servo_ctrl(model: mjx.Model, data: mjx.Data, q_ref: jax.Array, act_joint_dof: jax.Array,
-               kd: jax.Array) -> jax.Array:
-    """ctrl (nu,) that makes affine position actuators (force = g*ctrl + b1*q) track q_ref (nu,)
-    with gravity/bias compensation and extra damping kd (nu,) [N s/m or N m s/rad]."""
+def servo_ctrl(model: mjx.Model, data: mjx.Data, q_ref: jax.Array, act_joint_dof: jax.Array) -> jax.Array:
+    """ctrl (nu,) that makes affine position actuators (force = g*ctrl + b1*q) hold q_ref (nu,)
+    with gravity/bias compensation. No velocity feedback: the damping is the joints' own (the
+    scenes' arm slides are damped near critically), so the ctrl, and a demonstration's action, is a
+    function of positions alone, which a policy that sees joint positions can reproduce."""
     gain = model.actuator_gainprm[:, 0]
     stiff = -model.actuator_biasprm[:, 1]
-    force = stiff * q_ref + data.qfrc_bias[act_joint_dof] - kd * data.qvel[act_joint_dof]
+    force = stiff * q_ref + data.qfrc_bias[act_joint_dof]
     return force / gain

@@ -81,14 +81,13 @@ class ScriptedGrasp:
         mj = env.mj_model
         self._ik_joints = np.asarray(hand["arm_ik_joints"])
         self._yaw_joint = hand["yaw_joint"]
-        self._n_arm = len(hand["arm_kd"])
+        self._n_arm = hand["num_arm"]
         self._close_pose = hand["close_pose"]
-        self._open_pose = jnp.asarray(hand.get("open_pose", np.zeros(mj.nu - len(hand["arm_kd"]))),
+        self._open_pose = jnp.asarray(hand.get("open_pose", np.zeros(mj.nu - hand["num_arm"])),
                                       jnp.float32)
         jnt = mj.actuator_trnid[:, 0]
         self._act_qpos = jnp.asarray(mj.jnt_qposadr[jnt])
         self._act_dof = jnp.asarray(mj.jnt_dofadr[jnt])
-        self._kd = jnp.zeros(mj.nu).at[: self._n_arm].set(jnp.asarray(hand["arm_kd"]))
         rng = mj.jnt_range[jnt]
         self._lo, self._hi = jnp.asarray(rng[:, 0]), jnp.asarray(rng[:, 1])
         self._palm_site = int(env._site_ids[-1])
@@ -161,43 +160,49 @@ class ScriptedGrasp:
         q_hand = self._open_pose + close * (closed - self._open_pose)
         q_ref = jnp.clip(jnp.concatenate([q_arm, q_hand]), self._lo, self._hi)
         model = env.bank.model(state.info["object_id"])
-        ctrl = servo_ctrl(model, state.data, q_ref, self._act_dof, self._kd)
+        ctrl = servo_ctrl(model, state.data, q_ref, self._act_dof)
         action = jnp.clip((ctrl - env._ctrl_mid) / env._ctrl_half, -1.0, 1.0)
         return script.replace(q_lift=q_lift, integral=integral), action
 
 
 def rollout(env: GraspEnv, script: ScriptedGrasp, rng: jax.Array, object_ids: jax.Array,
-            params: GraspParams, steps: int | None = None):
-    """Batched scripted rollouts. object_ids (B,), params batched (B, ...).
+            params: GraspParams, steps: int | None = None, noise: tuple[float, float] | None = None):
+    """Batched scripted rollouts. object_ids (B,), params batched (B, ...). noise (arm, hand): the
+    std of Gaussian noise added to the executed arm and hand actions (DART: the trajectory visits
+    the states a noisy policy reaches, 'action' stays the script's clean action, its label there).
 
     Returns (final State (B, ...), per-step trajectory dict of (T, B, ...) arrays:
     'qpos', 'f_pro', 'state', 'action', 'reward', 'success')."""
     steps = steps or env.horizon
     b = object_ids.shape[0]
-    state = jax.vmap(env.reset)(jax.random.split(rng, b), object_ids)
+    k_reset, k_noise = jax.random.split(rng)
+    state = jax.vmap(env.reset)(jax.random.split(k_reset, b), object_ids)
     plan = jax.vmap(script.plan)(state, params)
+    std = jnp.zeros(env.action_size) if noise is None else \
+        jnp.concatenate([jnp.full(env.num_arm, noise[0]), jnp.full(env.action_size - env.num_arm, noise[1])])
 
-    def body(carry, _):
+    def body(carry, k):
         st, sc = carry
         sc, action = jax.vmap(script.act)(sc, st, params)
-        nxt = jax.vmap(env.step)(st, action)
+        executed = jnp.clip(action + std * jax.random.normal(k, action.shape), -1.0, 1.0)
+        nxt = jax.vmap(env.step)(st, executed)
         out = dict(qpos=st.data.qpos, f_pro=st.obs["f_pro"], state=st.obs["state"], action=action,
                    reward=nxt.reward, success=nxt.metrics["success"])
         return (nxt, sc), out
 
-    (state, _), traj = jax.lax.scan(body, (state, plan), None, length=steps)
+    (state, _), traj = jax.lax.scan(body, (state, plan), jax.random.split(k_noise, steps))
     return state, traj
 
 
 @functools.lru_cache(maxsize=16)
-def jit_rollout(env: GraspEnv, steps: int | None = None) -> Callable:
+def jit_rollout(env: GraspEnv, steps: int | None = None, noise: tuple[float, float] | None = None) -> Callable:
     """``rollout`` of env's scripted grasp, jitted: (rng, object_ids (B,), params (B, ...)) -> (final, traj).
 
     One jitted function per (env, steps), so every caller in a process (the demo generator, the
     tests, the benchmarks) shares its traced and compiled programs, one per batch size; other
     processes get the compiled ones from the persistent cache (``platform.enable_compilation_cache``)."""
     script = ScriptedGrasp(env)
-    return jax.jit(lambda r, i, p: rollout(env, script, r, i, p, steps=steps))
+    return jax.jit(lambda r, i, p: rollout(env, script, r, i, p, steps=steps, noise=noise))
 
 
 LIFTED_BY = 120  # env step by which the scripted lift is done (rollouts of >= 320 steps hold for 200 more)

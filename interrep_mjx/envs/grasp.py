@@ -95,9 +95,25 @@ class GraspEnv(HandObjectEnv):
         start = jnp.array([xy[0], xy[1], 0.0])
         a = self._obj_qpos
         qpos = self._qpos0.at[a:a + 3].set(start).at[a + 3:a + 7].set(_quat_yaw(yaw))
-        info = dict(rng=rng, object_id=object_id, start_pos=start,
+        return self._first_state(self.bank.model(object_id), qpos, self._episode_info(rng, object_id, start))
+
+    def placement(self, qpos: jax.Array) -> tuple[jax.Array, jax.Array]:
+        """The object's placement in joint positions qpos (nq,) (e.g. an episode's first):
+        (xy (2,) [m], yaw () [rad]), as ``reset_to`` takes it."""
+        a = self._obj_qpos
+        w, z = qpos[a + 3], qpos[a + 6]
+        return qpos[a:a + 2], 2.0 * jnp.arctan2(z, w)
+
+    def _episode_info(self, rng: jax.Array, object_id: jax.Array, start: jax.Array) -> dict:
+        return dict(rng=rng, object_id=object_id, start_pos=start,
                     target_pos=start + jnp.array([0.0, 0.0, self.config.target_height]))
-        return self._first_state(self.bank.model(object_id), qpos, info)
+
+    def episode_observations(self, qpos: jax.Array, object_id: jax.Array) -> dict:
+        """Observations (T, ...) along one recorded episode: qpos (T, nq) joint positions (e.g. a
+        demonstration's), object_id () int; the episode's start is qpos[0]'s object position."""
+        start = qpos[0, self._obj_qpos:self._obj_qpos + 3]
+        info = self._episode_info(jax.random.PRNGKey(0), jnp.asarray(object_id, jnp.int32), start)
+        return jax.vmap(lambda q: self.observe_at(q, info))(qpos)
 
     def _object_pose(self, data: mjx.Data) -> tuple[jax.Array, jax.Array]:
         a = self._obj_qpos

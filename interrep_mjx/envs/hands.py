@@ -38,12 +38,11 @@ HANDS = {
         parts=(("ff", ("C_ff",)), ("mf", ("C_mf",)), ("rf", ("C_rf",)), ("lf", ("C_lf",)),
                ("th", ("C_th",)), ("palm", ("C_palm", "C_wrist"))),
         num_pro=30,
-        # scripted grasps (demos/scripted.py): arm joints moved by IK, the yaw joint, extra
-        # damping for the arm servo, the hand's closed pose as a function of flexion f (and its
-        # open pose, default 0) and the script's timing
+        num_arm=6,                    # the first 6 actuators move the arm (3 slides, 3 hinges), the rest the hand
+        # scripted grasps (demos/scripted.py): arm joints moved by IK, the yaw joint, the hand's
+        # closed pose as a function of flexion f (and its open pose, default 0) and the script's timing
         arm_ik_joints=(0, 1, 2, 3),   # ARTx, ARTy, ARTz, ARRx
         yaw_joint=4,                  # ARRy turns the hand about world z
-        arm_kd=(40.0, 40.0, 40.0, 0.0, 0.0, 0.0),
         close_pose=lambda f: [0, 0] + [0, .8 * f, f, .6 * f] * 3 + [0, 0, .8 * f, f, .6 * f]
         + [.9, 1.1, .15, .4, -.4],
         phases=ADROIT_PHASES,
@@ -56,9 +55,9 @@ HANDS = {
                ("palm", ("C_palm",))),
         num_pro=22,
         home=dict(thj0=0.8),          # the thumb's opposition joint has range [0.263, 1.396]
+        num_arm=6,
         arm_ik_joints=(0, 1, 2),      # world-aligned slides ARTx, ARTy, ARTz
         yaw_joint=5,                  # ARRz turns the hand about world z
-        arm_kd=(40.0, 40.0, 40.0, 0.0, 0.0, 0.0),
         # per finger (ab/adduction, 3 flexions); thumb: opposition, rotation, 2 flexions
         close_pose=lambda f: [0, .7 * f, .8 * f, .6 * f] * 3 + [1.3, .3 + .3 * f, .6 * f, .6 * f],
         open_pose=[0.0] * 12 + [1.3, 0.0, 0.0, 0.0],  # thumb opposed before the close: no sweep
@@ -97,6 +96,10 @@ def hand_config() -> ml_collections.ConfigDict:
         max_geom_pairs=4,         # MJX numeric: per collision group, test only the k closest pairs
         success_radius=0.03,
         dist_clip=0.2,
+        # the policy's initial exploration std on (arm, hand) actions in [-1, 1] (rl.train.initial_log_std):
+        # the actions are absolute position targets, 0.05 of an arm action moves the palm's target
+        # ~3 cm, and a grasp needs ~1 cm (docs/design-choices.md, "Exploration noise")
+        init_action_std=(0.03, 0.1),
     ))
 
 
@@ -141,6 +144,7 @@ class HandObjectEnv(MjxEnv):
         self.horizon = int(cfg.horizon)
         self.action_size = mj.nu
         self.num_pro = hand["num_pro"]
+        self.num_arm = hand["num_arm"]  # actions [:num_arm] move the arm, the rest the hand
         lo, hi = mj.actuator_ctrlrange.T
         self._ctrl_mid, self._ctrl_half = jnp.asarray((lo + hi) / 2), jnp.asarray((hi - lo) / 2)
         name = lambda obj, n: mujoco.mj_name2id(mj, obj, n)
@@ -174,6 +178,10 @@ class HandObjectEnv(MjxEnv):
     @property
     def num_objects(self) -> int:
         return self.bank.num_objects
+
+    def observation_size(self, key: str) -> int:
+        """Length of observation entry ``key`` (e.g. "state")."""
+        return int(jax.eval_shape(self.reset, jax.random.PRNGKey(0)).obs[key].shape[-1])
 
     # ----------------------------------------------------------------- task hooks
     def _object_pose(self, data: mjx.Data) -> tuple[jax.Array, jax.Array]:
@@ -248,6 +256,12 @@ class HandObjectEnv(MjxEnv):
                             xquat=jnp.nan_to_num(data.xquat))
 
     # ----------------------------------------------------------------- observations
+    def observe_at(self, qpos: jax.Array, info: dict) -> dict:
+        """The observation of one world at joint positions qpos (nq,) at rest, with its episode's
+        info (object_id, target_pos, ...): a full forward pass, collisions included (contacts)."""
+        data = mjx.forward(self._world_model(info), self._data0.replace(qpos=qpos, ctrl=self._ctrl_mid))
+        return self._observe(data, info, self._contacts(data)[0])
+
     def _contacts(self, data: mjx.Data) -> tuple[jax.Array, jax.Array]:
         """(n_parts,) float contact flags hand part <-> object, and () active contact count."""
         c = data._impl.contact

@@ -36,6 +36,17 @@ def scene_path(name: str) -> Path:
     return path
 
 
+def scene_digest(path: str | Path) -> str:
+    """A short hash of a scene: every MJCF file in the scene file's folder (the hand, its
+    actuation, the arm's damping). Demonstrations record it; replayed in another model their
+    actions would not do the same."""
+    import hashlib
+    h = hashlib.sha256()
+    for f in sorted(Path(path).parent.glob("*.xml")):
+        h.update(f.name.encode() + b"\0" + f.read_bytes())
+    return h.hexdigest()[:16]
+
+
 def load_spec(scene: SceneSource) -> mujoco.MjSpec:
     """A fresh, editable MjSpec of a scene file or of a scene builder."""
     return scene() if callable(scene) else mujoco.MjSpec.from_file(str(scene))

@@ -21,7 +21,7 @@ from pathlib import Path
 
 from interrep_mjx.assets import EMBEDDED, parse_names
 from interrep_mjx.assets.pipeline import MESH_SUFFIXES
-from interrep_mjx.features.registry import FEATURES
+from interrep_mjx.features.registry import FEATURES, PAPER_FEATURES
 
 PAPER = {"interrep": (60.00, 66.30), "mvp_glo_loc": (61.30, 63.00), "mvp_obj": (49.33, 54.03),
          "mvp_glo": (47.30, 42.00), "proprio": (25.00, 23.56)}  # Table I: GRAB unseen, 3DNet
@@ -46,7 +46,7 @@ def parse_args(argv=None) -> argparse.Namespace:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--objects", required=True, help="folder of meshes to split (e.g. ../shared/objects/grab)")
     p.add_argument("--test_names", default=None, help="comma list of held-out stems (default: every 4th)")
-    p.add_argument("--features", default=",".join(FEATURES))
+    p.add_argument("--features", default=",".join(PAPER_FEATURES))
     p.add_argument("--resnet50", action="store_true", help="also InterRep and MvpGlo with ResNet-50 (Fig. 4)")
     p.add_argument("--seeds", default="0,1,2")
     p.add_argument("--iters", type=int, default=900)

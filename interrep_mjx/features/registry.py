@@ -7,6 +7,7 @@ visual part (None for proprio) is:
   mvp_obj:     mean of the tokens of all object patches (C,)
   mvp_glo_loc: [f_g, f_inter]                           (2C,)
   interrep:    f_inter                                  (C,)
+and, not from the paper, ``state``: the env's true state (``obs["state"]`` after f_pro), no image.
 """
 
 from __future__ import annotations
@@ -20,7 +21,11 @@ from interrep_mjx.features.interrep import interrep, object_patch_mean
 
 PAPER_NAMES = {"Proprio": "proprio", "MvpGlo": "mvp_glo", "MvpObj": "mvp_obj",
                "MvpGloLoc": "mvp_glo_loc", "InterRep": "interrep"}
-FEATURES = tuple(PAPER_NAMES.values())
+PAPER_FEATURES = tuple(PAPER_NAMES.values())
+# not one of the paper's methods: f_pro + the env's true state (object pose, target offset, fingertips,
+# contacts), the privileged sanity check that tells env and RL faults apart from vision faults
+STATE = "state"
+FEATURES = PAPER_FEATURES + (STATE,)
 
 
 def check_feature(name: str) -> str:
@@ -31,11 +36,16 @@ def check_feature(name: str) -> str:
 
 
 def uses_vision(name: str) -> bool:
-    return check_feature(name) != "proprio"
+    return check_feature(name) not in ("proprio", STATE)
+
+
+def is_privileged(name: str) -> bool:
+    """True for the ``state`` feature (no image: the policy reads the env's true state)."""
+    return check_feature(name) == STATE
 
 
 def visual_dim(name: str, token_dim: int) -> int:
-    """Length of the visual part of a feature (0 for proprio)."""
+    """Length of the visual part of a paper feature (0 for proprio)."""
     return {"proprio": 0, "mvp_glo": token_dim, "mvp_obj": token_dim,
             "mvp_glo_loc": 2 * token_dim, "interrep": token_dim}[check_feature(name)]
 

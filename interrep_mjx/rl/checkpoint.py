@@ -5,7 +5,7 @@ run_dir/
   checkpoints/<iter>/  orbax checkpoints (the encoder variables are not stored: they are
                        rebuilt from config['encoder'])
   metrics.jsonl        one line per iteration (mean over seeds and the per-seed values)
-  curves.png           success rate and return vs iteration (paper Fig. 2 style)
+  curves.png           success rate, return and reward terms vs iteration (paper Fig. 2 style)
 """
 
 from __future__ import annotations
@@ -19,8 +19,8 @@ import jax
 import numpy as np
 
 # settings that change array shapes or the meaning of a run: a resume must match them
-RESUME_KEYS = ("task", "hand", "algo", "feature", "encoder_kind", "image_size", "num_envs", "seeds",
-               "horizon", "objects", "object_names", "no_demos", "physics")
+RESUME_KEYS = ("task", "hand", "algo", "feature", "encoder", "encoder_kind", "image_size", "num_envs", "seeds",
+               "horizon", "objects", "object_names", "no_demos", "physics", "overrides")
 
 
 class CheckpointMismatch(ValueError):
@@ -122,7 +122,9 @@ def truncate_metrics(run_dir: Path, last_iteration: int) -> None:
 
 
 def plot_curves(run_dir: Path, runs: dict[str, list[dict]] | None = None, out: Path | None = None) -> Path | None:
-    """Success rate and return vs iteration; runs: label -> metric rows (default: this run)."""
+    """Success rate, return and the reward terms (``env/reward/<term>``, mean per env step) vs
+    iteration; runs: label -> metric rows (default: this run). Rows without an iteration's
+    rollout metrics (the BC check of iteration 0) are left out."""
     try:
         import matplotlib
         matplotlib.use("Agg")
@@ -130,8 +132,9 @@ def plot_curves(run_dir: Path, runs: dict[str, list[dict]] | None = None, out: P
     except ImportError:
         return None
     runs = runs or {Path(run_dir).name: read_metrics(run_dir)}
-    fig, axes = plt.subplots(1, 2, figsize=(10, 3.6))
+    fig, axes = plt.subplots(1, 3, figsize=(15, 3.6))
     for label, rows in runs.items():
+        rows = [r for r in rows if "success_rate" in r]
         if not rows:
             continue
         it = [r["iteration"] for r in rows]
@@ -140,9 +143,14 @@ def plot_curves(run_dir: Path, runs: dict[str, list[dict]] | None = None, out: P
             ax.plot(it, per.mean(1), label=label)
             if per.shape[1] > 1:
                 ax.fill_between(it, per.min(1), per.max(1), alpha=0.2)
+        for term in sorted(k for k in rows[0] if k.startswith("env/reward/") and not k.endswith("_per_seed")):
+            name = term[len("env/reward/"):]
+            axes[2].plot(it, [r[term] for r in rows], label=name if len(runs) == 1 else f"{label}: {name}")
     axes[0].set(xlabel="iteration", ylabel="success rate (%)", ylim=(0, None))
     axes[1].set(xlabel="iteration", ylabel="episode return")
+    axes[2].set(xlabel="iteration", ylabel="reward term, mean per step (unscaled)", yscale="symlog")
     axes[0].legend(fontsize=8)
+    axes[2].legend(fontsize=7)
     fig.tight_layout()
     out = Path(out) if out else Path(run_dir) / "curves.png"
     fig.savefig(out, dpi=120)

@@ -3,7 +3,7 @@
 Observation (paper Eq. 8): o = [FC128(f_pro), FC128(f_vis)] — one Dense + ReLU
 per input; trained by BC, then frozen for RL. f_vis is absent for Proprio.
 Policy: 3-layer ReLU MLP on o -> action mean; state-independent log-std
-(init 0, floored at -3). Value: 3-layer ReLU MLP on o -> scalar.
+(floored at LOG_STD_MIN). Value: 3-layer ReLU MLP on [o, t / horizon] -> scalar.
 Inputs are standardised first by a fixed ``Normalizer`` (statistics of the
 demonstrations, or running statistics for PPO).
 """
@@ -17,7 +17,11 @@ import jax
 import jax.numpy as jnp
 from flax import struct
 
-LOG_STD_MIN = -3.0
+LOG_STD_MIN = -5.0  # std >= 0.0067: position-actuated arms need stds of ~0.01-0.05 (design-choices)
+# least per-dimension std of the fitted normaliser (rad, m, feature units): an input the demos hardly
+# vary (a wrist joint they hold still, the quaternion of an upright object) would otherwise be scaled by
+# up to 1000x, and the states RL reaches push it into the clip of the frozen projection
+NORM_STD_FLOOR = 0.05
 
 
 @struct.dataclass
@@ -37,7 +41,7 @@ class Normalizer:
     @classmethod
     def fit(cls, pro: jax.Array, vis: jax.Array) -> "Normalizer":
         """From samples pro (N, P), vis (N, V)."""
-        std = lambda x: jnp.maximum(x.std(0), 1e-3)
+        std = lambda x: jnp.maximum(x.std(0), NORM_STD_FLOOR)
         return cls(pro.mean(0), std(pro), vis.mean(0), std(vis), jnp.asarray(pro.shape[0], jnp.float32))
 
     def update(self, pro: jax.Array, vis: jax.Array) -> "Normalizer":
@@ -102,13 +106,15 @@ def make_networks(action_size: int, hidden: Sequence[int] = (256, 256), width: i
     return Networks(Projector(width), MLP(tuple(hidden), action_size, 0.01), MLP(tuple(hidden), 1))
 
 
-def init_params(nets: Networks, key: jax.Array, pro_dim: int, vis_dim: int, action_size: int) -> dict:
-    """{'proj', 'pi', 'log_std', 'v'} parameters."""
+def init_params(nets: Networks, key: jax.Array, pro_dim: int, vis_dim: int, action_size: int,
+                log_std: jax.Array | None = None) -> dict:
+    """{'proj', 'pi', 'log_std', 'v'} parameters; log_std (action_size,) defaults to 0 (std 1)."""
     k1, k2, k3 = jax.random.split(key, 3)
     proj = nets.projector.init(k1, jnp.zeros((1, pro_dim)), jnp.zeros((1, vis_dim)))
     feat = nets.projector.apply(proj, jnp.zeros((1, pro_dim)), jnp.zeros((1, vis_dim)))
-    return dict(proj=proj, pi=nets.policy.init(k2, feat), log_std=jnp.zeros(action_size),
-                v=nets.value.init(k3, feat))
+    log_std = jnp.zeros(action_size) if log_std is None else jnp.asarray(log_std, jnp.float32)
+    return dict(proj=proj, pi=nets.policy.init(k2, feat), log_std=log_std,
+                v=nets.value.init(k3, _value_input(feat, jnp.zeros(1))))
 
 
 def features(nets: Networks, params: dict, norm: Normalizer, pro: jax.Array, vis: jax.Array) -> jax.Array:
@@ -127,8 +133,14 @@ def action_dist(nets: Networks, params: dict, norm: Normalizer, pro: jax.Array,
     return policy_dist(nets, params, features(nets, params, norm, pro, vis))
 
 
-def value(nets: Networks, params: dict, feat: jax.Array) -> jax.Array:
-    return nets.value.apply(params["v"], feat)[..., 0]
+def _value_input(feat: jax.Array, time: jax.Array) -> jax.Array:
+    return jnp.concatenate([feat, jnp.broadcast_to(time, feat.shape[:-1])[..., None]], -1)
+
+
+def value(nets: Networks, params: dict, feat: jax.Array, time: jax.Array) -> jax.Array:
+    """(...,) value of projected features feat (..., F) at episode time ``time`` (...,) = step / horizon
+    in [0, 1] (mjrl's baseline also reads the time: the return left depends on the steps left)."""
+    return nets.value.apply(params["v"], _value_input(feat, time))[..., 0]
 
 
 def log_prob(mean: jax.Array, log_std: jax.Array, action: jax.Array) -> jax.Array:

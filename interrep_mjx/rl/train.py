@@ -6,7 +6,8 @@ PureJaxRL shape: ``fns = make_train(config, env, observer, demos)`` gives
                                                  (physics, render every 5 steps, encoder,
                                                  features), GAE, update — no host round trip
   fns.train(key, aux) -> (runner, metrics (iters,))   init + lax.scan over iterations
-  fns.evaluate(params, norm, key, object_ids, aux) -> per-world (success, return), deterministic
+  fns.evaluate(params, norm, key, object_ids, aux, starts=None) -> per-world (success, return),
+                                                 deterministic
 (aux: the frozen encoder variables, carried in RunnerState rather than baked in as constants.)
 All are pure; jit them, and vmap ``init``/``update`` over seeds to train several seeds in
 one compiled program.
@@ -34,10 +35,10 @@ import optax
 from flax import struct
 from jax.flatten_util import ravel_pytree
 
-from interrep_mjx.rl.networks import (Networks, Normalizer, features, gaussian_kl, init_params, log_prob,
-                                      make_networks, policy_dist, value)
+from interrep_mjx.rl.networks import (LOG_STD_MIN, Networks, Normalizer, features, gaussian_kl, init_params,
+                                      log_prob, make_networks, policy_dist, value)
 from interrep_mjx.rl.npg import fisher_vector_product, npg_step
-from interrep_mjx.rl.rollout import Observer, collect, episode_metrics, gae
+from interrep_mjx.rl.rollout import Observer, Starts, collect, episode_metrics, gae
 
 
 def default_config() -> ml_collections.ConfigDict:
@@ -51,14 +52,17 @@ def default_config() -> ml_collections.ConfigDict:
         projection_width=128,
         # DAPG / NPG (paper + mjrl)
         use_demos=True,
-        lambda0=0.1,
+        lambda0=0.1,         # demo term weight lambda0 * lambda1^k, relative to the RL term (see _dapg)
         lambda1=0.95,
+        demo_term="mean",    # "mean": w * mean over the demos beside the RL mean; "pooled": both sets in one
+                             # mean, per demo sample w * max(A) (the paper's Eq. 7 read literally)
         npg_delta=0.05,
         cg_iters=10,
         cg_damping=1e-4,
         vf_lr=1e-3,
-        vf_epochs=2,
-        vf_minibatches=8,
+        vf_epochs=4,
+        vf_minibatch_size=512,  # value fit: epochs x samples / size Adam steps (mjrl: 2 x 40 K / 64)
+        restart_as_truncation=True,  # a physics restart bootstraps from the value (False: ends the episode)
         # PPO (Brax-style defaults)
         ppo_lr=3e-4,
         ppo_epochs=4,
@@ -68,15 +72,21 @@ def default_config() -> ml_collections.ConfigDict:
         ppo_vf_coef=0.5,
         ppo_max_grad_norm=0.5,
         freeze_projection=False,
+        # initial exploration std (the policy's log-std starts at their log): arm actions, hand actions;
+        # < 0 takes the env's default (config.init_action_std), see initial_log_std
+        init_std_arm=-1.0,
+        init_std_hand=-1.0,
     ))
 
 
 class Demos(NamedTuple):
-    """Demonstration (s, a) pairs: pro (N, P), vis (N, V), action (N, A)."""
+    """Demonstration (s, a) pairs: pro (N, P), vis (N, V), action (N, A); starts: where the demos'
+    episodes began (D worlds), for checking a clone where it was trained (None: unknown)."""
 
     pro: jax.Array
     vis: jax.Array
     action: jax.Array
+    starts: Starts | None = None
 
 
 @struct.dataclass
@@ -96,6 +106,7 @@ class TrainFns:
     train: Callable
     evaluate: Callable
     nets: Networks
+    log_std0: jax.Array  # (A,) the policy's initial log-std (initial_log_std)
 
 
 def _select(ok, new, old):
@@ -108,6 +119,32 @@ def _minibatch_indices(key: jax.Array, rows: int, num: int) -> jax.Array:
     if rows < num:
         raise ValueError(f"{rows} samples cannot fill {num} minibatches")
     return jax.random.permutation(key, rows)[: rows // num * num].reshape(num, -1)
+
+
+def explained_variance(pred: jax.Array, target: jax.Array) -> jax.Array:
+    """1 - Var(target - pred) / Var(target): 1 for a perfect value fit, 0 for a constant."""
+    return 1.0 - jnp.var(target - pred) / (jnp.var(target) + 1e-8)
+
+
+def std_metrics(log_std: jax.Array, num_arm: int) -> dict:
+    """The policy's exploration noise: mean std over all action dims, the arm's and the hand's."""
+    std = jnp.exp(jnp.maximum(log_std, LOG_STD_MIN))
+    out = dict(policy_std=std.mean())
+    if 0 < num_arm < std.shape[0]:
+        out.update(policy_std_arm=std[:num_arm].mean(), policy_std_hand=std[num_arm:].mean())
+    return out
+
+
+def initial_log_std(env, config: ml_collections.ConfigDict) -> jax.Array:
+    """(A,) initial policy log-std: config.init_std_arm on the env's arm actions (its first
+    ``num_arm``), config.init_std_hand on the rest; an entry < 0 takes the env's own default
+    (``env.config.init_action_std``: position actuators want small stds), else 1 (mjrl, paper)."""
+    num_arm = getattr(env, "num_arm", 0)
+    default = tuple(getattr(env, "config", {}).get("init_action_std", (1.0, 1.0)))
+    arm = config.init_std_arm if config.init_std_arm > 0 else default[0]
+    hand = config.init_std_hand if config.init_std_hand > 0 else default[1]
+    std = jnp.concatenate([jnp.full(num_arm, arm), jnp.full(env.action_size - num_arm, hand)])
+    return jnp.log(std)
 
 
 def _finite(tree) -> jax.Array:
@@ -123,6 +160,8 @@ def make_train(config: ml_collections.ConfigDict, env, observer: Observer, demos
         raise ValueError(f"num_envs {cfg.num_envs} must be a multiple of the {mesh.size} devices")
     if cfg.algo not in ("dapg", "ppo"):
         raise ValueError(f"algo must be 'dapg' or 'ppo', got {cfg.algo!r}")
+    if cfg.demo_term not in ("mean", "pooled"):
+        raise ValueError(f"demo_term must be 'mean' or 'pooled', got {cfg.demo_term!r}")
     use_demos = cfg.algo == "dapg" and cfg.use_demos
     if use_demos and demos is None:
         raise ValueError("DAPG with demos needs demonstrations (or use_demos=False / --no-demos)")
@@ -130,11 +169,13 @@ def make_train(config: ml_collections.ConfigDict, env, observer: Observer, demos
     vf_opt = optax.adam(cfg.vf_lr)
     ppo_opt = optax.chain(optax.clip_by_global_norm(cfg.ppo_max_grad_norm), optax.adam(cfg.ppo_lr))
     n = cfg.num_envs
+    num_arm = getattr(env, "num_arm", 0)
+    log_std0 = initial_log_std(env, cfg)
 
     def init(key, params=None, norm=None, aux=None) -> RunnerState:
         k_init, key = jax.random.split(key)
         if params is None:
-            params = init_params(nets, k_init, observer.pro_dim, observer.vis_dim, env.action_size)
+            params = init_params(nets, k_init, observer.pro_dim, observer.vis_dim, env.action_size, log_std0)
         if norm is None:
             norm = Normalizer.identity(observer.pro_dim, observer.vis_dim)
         opt_state = vf_opt.init(params["v"]) if cfg.algo == "dapg" else ppo_opt.init(params)
@@ -143,17 +184,17 @@ def make_train(config: ml_collections.ConfigDict, env, observer: Observer, demos
     def _flat(trs):
         return jax.tree.map(lambda x: x.reshape((x.shape[0] * x.shape[1],) + x.shape[2:]), trs)
 
-    def _fit_value(params, opt_state, feat, returns, key):
-        def loss(v, f, r):
-            return jnp.mean((nets.value.apply(v, f)[..., 0] - r) ** 2)
+    def _fit_value(params, opt_state, feat, time, returns, key):
+        def loss(v, f, t, r):
+            return jnp.mean((value(nets, {"v": v}, f, t) - r) ** 2)
 
         def epoch(carry, k):
             v, st = carry
-            perm = _minibatch_indices(k, feat.shape[0], cfg.vf_minibatches)
+            perm = _minibatch_indices(k, feat.shape[0], max(feat.shape[0] // cfg.vf_minibatch_size, 1))
 
             def mb(carry, idx):
                 v, st = carry
-                l, g = jax.value_and_grad(loss)(v, feat[idx], returns[idx])
+                l, g = jax.value_and_grad(loss)(v, feat[idx], time[idx], returns[idx])
                 upd, st = vf_opt.update(g, st, v)
                 return (optax.apply_updates(v, upd), st), l
             (v, st), ls = jax.lax.scan(mb, (v, st), perm)
@@ -163,30 +204,40 @@ def make_train(config: ml_collections.ConfigDict, env, observer: Observer, demos
                                              jax.random.split(key, cfg.vf_epochs))
         return v, opt_state, losses[-1]
 
+    def _advantages(params, trs, feat):
+        """GAE over the rollout: (advantage, return, value, time), each (T, B)."""
+        t = jnp.broadcast_to(jnp.arange(trs.reward.shape[0])[:, None] / trs.reward.shape[0], trs.reward.shape)
+        v = value(nets, params, feat, t)
+        trunc = trs.physics_reset if cfg.restart_as_truncation else None
+        adv, ret = gae(trs.reward, v, trs.done, cfg.gamma, cfg.gae_lambda, trunc)
+        return adv, ret, v, t
+
     def _dapg(runner: RunnerState, trs, k_vf):
         params, norm = runner.params, runner.norm
         feat = jax.lax.stop_gradient(features(nets, params, norm, trs.pro, trs.vis))  # (T, B, F)
-        v = value(nets, params, feat)
-        adv, ret = gae(trs.reward, v, trs.done, cfg.gamma, cfg.gae_lambda)
-        flat = _flat((feat, trs.action, adv, ret))
-        feat_f, act_f, adv_f, ret_f = flat
+        adv, ret, v, t = _advantages(params, trs, feat)
+        feat_f, act_f, adv_f, ret_f, v_f, t_f = _flat((feat, trs.action, adv, ret, v, t))
         adv_w = (adv_f - adv_f.mean()) / (adv_f.std() + 1e-8)
-        if use_demos:
-            dfeat = features(nets, params, norm, demos.pro, demos.vis)
-            w = cfg.lambda0 * cfg.lambda1 ** runner.iteration.astype(jnp.float32) * adv_w.max()
-            all_feat = jnp.concatenate([feat_f, dfeat])
-            all_act = jnp.concatenate([act_f, demos.action])
-            all_adv = jnp.concatenate([adv_w, jnp.full((dfeat.shape[0],), w)])
-        else:
-            all_feat, all_act, all_adv = feat_f, act_f, adv_w
+        # demo term (Eq. 7): weight lambda0 * lambda1^k on the demos' mean log-likelihood, beside the RL
+        # term's mean; unlike a per-sample weight in one mean over both sets, it does not shrink as the
+        # worlds (RL samples) grow, and unlike lambda0 * max(A) it does not grow with the batch either
+        w_demo = cfg.lambda0 * cfg.lambda1 ** runner.iteration.astype(jnp.float32) if use_demos else jnp.zeros(())
+        dfeat = features(nets, params, norm, demos.pro, demos.vis) if use_demos else None
         theta0, unravel = ravel_pytree({"pi": params["pi"], "log_std": params["log_std"]})
 
         def with_theta(theta):
             return {**params, **unravel(theta)}
 
         def surrogate(theta):
-            mean, log_std = policy_dist(nets, with_theta(theta), all_feat)
-            return jnp.mean(log_prob(mean, log_std, all_act) * all_adv)
+            mean, log_std = policy_dist(nets, with_theta(theta), feat_f)
+            lp = log_prob(mean, log_std, act_f)
+            if not use_demos:
+                return jnp.mean(lp * adv_w)
+            mean_d, log_std_d = policy_dist(nets, with_theta(theta), dfeat)
+            lp_d = log_prob(mean_d, log_std_d, demos.action)
+            if cfg.demo_term == "pooled":  # one mean over both sets, per-demo-sample weight w * max(A)
+                return jnp.mean(jnp.concatenate([lp * adv_w, lp_d * w_demo * adv_w.max()]))
+            return jnp.mean(lp * adv_w) + w_demo * jnp.mean(lp_d)
 
         mean0, log_std0 = policy_dist(nets, params, feat_f)
         mean0, log_std0 = jax.lax.stop_gradient(mean0), jax.lax.stop_gradient(log_std0)
@@ -200,12 +251,15 @@ def make_train(config: ml_collections.ConfigDict, env, observer: Observer, demos
                               cfg.npg_delta, cfg.cg_iters)
         theta1 = theta0 + step
         kl = mean_kl(theta1)
-        v_new, opt_state, vf_loss = _fit_value(params, runner.opt_state, feat_f, ret_f, k_vf)
+        v_new, opt_state, vf_loss = _fit_value(params, runner.opt_state, feat_f, t_f, ret_f, k_vf)
         new = {**with_theta(theta1), "v": v_new}
         ok = _finite(new) & jnp.isfinite(surrogate(theta0)) & jnp.isfinite(kl)
         params = _select(ok, new, params)
         opt_state = _select(ok, opt_state, runner.opt_state)
-        metrics = dict(kl=kl, vf_loss=vf_loss, surrogate=surrogate(theta0), nan_skipped=1.0 - ok, **info)
+        v_fit = value(nets, {"v": v_new}, feat_f, t_f)
+        metrics = dict(kl=kl, vf_loss=vf_loss, surrogate=surrogate(theta0), nan_skipped=1.0 - ok,
+                       demo_weight=w_demo, explained_variance=explained_variance(v_f, ret_f),
+                       explained_variance_after_fit=explained_variance(v_fit, ret_f), **info)
         return params, opt_state, norm, metrics
 
     def _ppo(runner: RunnerState, trs, key):
@@ -213,9 +267,8 @@ def make_train(config: ml_collections.ConfigDict, env, observer: Observer, demos
         rows = trs.pro.shape[0] * trs.pro.shape[1]
         norm = norm.update(trs.pro.reshape(rows, -1), trs.vis.reshape(rows, trs.vis.shape[-1]))
         feat = features(nets, params, norm, trs.pro, trs.vis)
-        v = value(nets, params, jax.lax.stop_gradient(feat))
-        adv, ret = gae(trs.reward, v, trs.done, cfg.gamma, cfg.gae_lambda)
-        pro, vis, act, old_lp, adv, ret = _flat((trs.pro, trs.vis, trs.action, trs.log_prob, adv, ret))
+        adv, ret, v, t = _advantages(params, trs, jax.lax.stop_gradient(feat))
+        pro, vis, act, old_lp, adv, ret, v, t = _flat((trs.pro, trs.vis, trs.action, trs.log_prob, adv, ret, v, t))
 
         def loss(p, idx):
             pp = jax.tree.map(jax.lax.stop_gradient, p["proj"]) if cfg.freeze_projection else p["proj"]
@@ -226,7 +279,7 @@ def make_train(config: ml_collections.ConfigDict, env, observer: Observer, demos
             a = (a - a.mean()) / (a.std() + 1e-8)
             ratio = jnp.exp(lp - old_lp[idx])
             pg = -jnp.mean(jnp.minimum(ratio * a, jnp.clip(ratio, 1 - cfg.ppo_clip, 1 + cfg.ppo_clip) * a))
-            vl = jnp.mean((value(nets, p, f) - ret[idx]) ** 2)
+            vl = jnp.mean((value(nets, p, f, t[idx]) - ret[idx]) ** 2)
             ent = jnp.sum(log_std + 0.5 * jnp.log(2 * jnp.pi * jnp.e))
             return pg + cfg.ppo_vf_coef * vl - cfg.ppo_entropy * ent, (pg, vl)
 
@@ -247,23 +300,25 @@ def make_train(config: ml_collections.ConfigDict, env, observer: Observer, demos
         (params, opt_state), (l, pg, vl, skipped) = jax.lax.scan(
             epoch, (params, runner.opt_state), jax.random.split(key, cfg.ppo_epochs))
         return params, opt_state, norm, dict(loss=l.mean(), pg_loss=pg.mean(), vf_loss=vl.mean(),
-                                             nan_skipped=skipped.sum())
+                                             nan_skipped=skipped.sum(), explained_variance=explained_variance(v, ret))
 
     def update(runner: RunnerState):
         key, k_roll, k_upd = jax.random.split(runner.key, 3)
         trs, _ = collect(env, observer, nets, runner.params, runner.norm, k_roll, n, aux=runner.aux, mesh=mesh)
         step = _dapg if cfg.algo == "dapg" else _ppo
         params, opt_state, norm, m = step(runner, trs, k_upd)
-        metrics = {**episode_metrics(trs), **m}
+        metrics = {**episode_metrics(trs), **m, **std_metrics(runner.params["log_std"], num_arm)}
         return RunnerState(params, opt_state, norm, key, runner.iteration + 1, runner.aux), metrics
 
     def train(key, aux=None):
         runner = init(key, aux=aux)
         return jax.lax.scan(lambda r, _: update(r), runner, None, length=cfg.num_iters)
 
-    def evaluate(params, norm, key, object_ids, aux=None):
+    def evaluate(params, norm, key, object_ids, aux=None, starts: Starts | None = None):
+        """Deterministic episodes (the mean action) of the given objects at random placements, or of
+        the given ``starts``: per world (success, return)."""
         trs, _ = collect(env, observer, nets, params, norm, key, object_ids.shape[0], object_ids,
-                         deterministic=True, aux=aux)
+                         deterministic=True, aux=aux, starts=starts)
         return trs.success[-1], trs.reward.sum(0)
 
-    return TrainFns(init, update, train, evaluate, nets)
+    return TrainFns(init, update, train, evaluate, nets, log_std0)

@@ -37,9 +37,9 @@
 
     <body name="forearm" pos="0 -0.7 0.2" euler="-1.57 0 3.14">
       <inertial pos="0.001 -0.002 0.29" quat="0.982037 -0.0160006 0 -0.188007" mass="4" diaginertia="0.01 0.01 0.0075"/>
-      <joint name="ARTx" pos="0 0 0" axis="1 0 0" type="slide" range="-0.25 0.25" damping="20"/>
-      <joint name="ARTy" pos="0 0 0" axis="0 1 0" type="slide" range="0 0.2" damping="20"/>
-      <joint name="ARTz" pos="0 0 0" axis="0 0 1" type="slide" range="-0.3 0.5" damping="20"/>
+      <joint name="ARTx" pos="0 0 0" axis="1 0 0" type="slide" range="-0.25 0.25" damping="60"/>
+      <joint name="ARTy" pos="0 0 0" axis="0 1 0" type="slide" range="0 0.2" damping="60"/>
+      <joint name="ARTz" pos="0 0 0" axis="0 0 1" type="slide" range="-0.3 0.5" damping="60"/>
       <joint name="ARRx" pos="0 0 0" axis="1 0 0" range="-.75 .75" damping="20"/>
       <joint name="ARRy" pos="0 0 0" axis="0 1 0" range="-.75 .75" damping="20"/>
       <joint name="ARRz" pos="0 0 0" axis="0 0 1" range="-.75 .75" damping="20"/>

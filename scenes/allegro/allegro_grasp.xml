@@ -57,7 +57,7 @@
       </default>
     </default>
     <default class="arm_slide">
-      <joint type="slide" damping="40"/>
+      <joint type="slide" damping="80"/>
       <position kp="2000"/>
     </default>
     <default class="arm_hinge">
