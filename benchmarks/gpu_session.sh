@@ -31,12 +31,16 @@
 #     takes it (and train.log, metrics, curve) into the repo; commit that. The
 #     compile cache (> 16 MiB) cannot come back: a chunk on a fresh machine compiles for ~80-120 s, one on the
 #     machine still warm from the last chunk reuses .gpu_live/
+#   bash benchmarks/gpu_session.sh learning     # learning A/B (benchmarks/learning.py): VARIANTS (default
+#     "default,std1") side by side for LEARN_MIN minutes (default 7.5) with the shared train.py flags LEARN_FLAGS
+#     (default: the state feature, 256 worlds, the learning demos and their objects); $OUT/learning.tar.gz holds
+#     every run's log, config, metrics and curve; summary.json and curves.png come back beside it
 #   bash benchmarks/gpu_session.sh worlds       # the protocol's pipeline rate by worlds per iteration: train.py
 #     for ITERS (default 3) iterations at each of WORLDS (default "1024 512") on the protocol's demos; per size
 #     $OUT/train_<N>w.log, metrics_<N>w.jsonl, config_<N>w.json. Iteration 1 compiles, the rest are the steady rate
 # Needs the carried .whl (mujoco, mujoco-mjx, ...), .cache (processed objects, demos) and .gl (EGL).
 set -u
-jobs="throughput flags solver encoder profile hlo physics mae train compare protocol worlds"
+jobs="throughput flags solver encoder profile hlo physics mae train compare protocol worlds learning"
 [ $# -ge 1 ] || { echo "usage: gpu_session.sh JOB... (JOB: $jobs)"; exit 2; }
 for job in "$@"; do  # check every name before spending device time on any
   [[ " $jobs " == *" $job "* ]] || { echo "unknown job $job (jobs: $jobs)"; exit 2; }
@@ -133,6 +137,14 @@ protocol)
   # the tarball holds the run less its older checkpoints: the latest one is all a resume reads
   latest=$(ls .gpu_live/run/checkpoints | grep -E '^[0-9]+$' | sort -n | tail -n 1)
   tar czf "$OUT/run.tar.gz" -C .gpu_live/run $(cd .gpu_live/run && ls | grep -v '^checkpoints$') "checkpoints/$latest" ;;
+learning)
+  ldemos=${LEARN_DEMOS:-benchmarks/results/learning/demos.npz}
+  lobjects=$(python3 -c "import numpy as np, sys; z = np.load(sys.argv[1]); print(','.join(sorted({str(z['object_names'][i]) for i in z['object_id']})))" "$ldemos")
+  timeout "${T:-590}" python benchmarks/learning.py --out /tmp/learning --minutes "${LEARN_MIN:-7.5}" \
+     --variants "${VARIANTS:-default,std1}" -- ${LEARN_FLAGS:---feature state --num_envs 256 --checkpoint_every 2} \
+     --demos "$ldemos" --object-names "$lobjects" --iters 100000 2>&1 | quiet | tee "$OUT/learning.log"
+  cp /tmp/learning/summary.json /tmp/learning/curves.png "$OUT/" 2>/dev/null
+  tar czf "$OUT/learning.tar.gz" -C /tmp/learning --exclude=runs . ;;
 worlds)
   for n in ${WORLDS:-1024 512}; do
     TRAIN_ENVS=$n DEMOS=${DEMOS:-benchmarks/results/protocol_512w/demos.npz} RUN_DIR=/tmp/worlds_$n \

@@ -30,12 +30,12 @@ ROOT = Path(__file__).resolve().parents[1]
 VARIANTS = {
     "default": [],
     "std1": ["--init_std", "1,1"],                                      # mjrl's / the paper's initial std
-    "std_low": ["--init_std", "0.01,0.05"],
+    "std_mid": ["--init_std", "0.03,0.1"],
     "restart_done": ["--set", "train.restart_as_truncation=false"],     # a physics restart ends the episode
     "pooled_demo": ["--set", "train.demo_term=pooled"],                 # demo weight lambda * max(A), one mean
     "clip02": ["--set", "env.dist_clip=0.2"],                           # the flat reach term of before
     "value_short": ["--set", "train.vf_epochs=2", "--set", "train.vf_minibatch_size=12800"],  # 16 Adam steps
-    "bc_paper": ["--bc_lr", "1e-5"],                                    # the paper's BC rate
+    "bc_paper": ["--bc_lr", "1e-5", "--bc_epochs", "200"],              # the paper's BC
     "delta_big": ["--set", "train.npg_delta=0.2"],
     "proprio": ["--feature", "proprio"],
     "state": ["--feature", "state"],

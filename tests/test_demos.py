@@ -72,7 +72,7 @@ def test_dataset_roundtrip_and_errors(demos, tmp_path):
         load_demos(tmp_path / "bad.npz")
 
 
-def test_demos_record_their_physics_and_other_physics_is_refused(env, demos):
+def test_demos_record_their_physics_and_scene_and_others_are_refused(env, demos):
     assert demos.meta["physics"] == physics_of(env.config)
     check_demo_physics(demos.meta, env.config, "d.npz")  # the physics they were made under
     other = env.config.copy_and_resolve_references()
@@ -87,6 +87,10 @@ def test_demos_record_their_physics_and_other_physics_is_refused(env, demos):
     longer.update(timestep=0.005, frame_skip=2)
     with pytest.raises(SystemExit, match="regenerate"):  # ... and refused under any other
         check_demo_physics(old, longer, "old.npz")
+    # demos made in another version of the hand's scene (or before it was recorded) are refused too
+    for meta in ({k: v for k, v in demos.meta.items() if k != "scene"}, dict(demos.meta, scene="0123abcd")):
+        with pytest.raises(SystemExit, match="made in scene"):
+            check_demo_physics(meta, env.config, "d.npz")
 
 
 def test_bc_loss_falls_and_clone_beats_random(env, demos, vstep):

@@ -94,11 +94,12 @@ def test_training_improves_return(point, algo):
 
 @pytest.mark.parametrize("algo", ["dapg", "ppo"])
 def test_from_scratch_runs_with_uneven_minibatches(point, algo):
-    """No demos, and 3 worlds x horizon samples that 8 (value fit) and 4 (PPO) do not divide."""
+    """No demos, and 3 worlds x horizon samples that value minibatches of 7 and 4 PPO minibatches do not divide."""
     env, obs = point
     cfg = default_config()
     cfg.update(algo=algo, use_demos=False, num_envs=3, num_iters=3, hidden=(16,))
-    assert (3 * env.horizon) % cfg.vf_minibatches and (3 * env.horizon) % cfg.ppo_minibatches
+    cfg.update(vf_minibatch_size=7)
+    assert (3 * env.horizon) % 7 and (3 * env.horizon) % cfg.ppo_minibatches
     _, m = jax.jit(make_train(cfg, env, obs).train)(jax.random.PRNGKey(1))
     assert np.isfinite(np.asarray(m["episode_return"])).all()
     assert np.asarray(m["nan_skipped"]).sum() == 0
@@ -129,3 +130,46 @@ def test_nan_loss_skips_the_update_and_is_counted(point):
         assert float(m["nan_skipped"]) >= 1
         for a, b in zip(jax.tree.leaves(runner.params), jax.tree.leaves(new.params)):
             np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
+
+
+def test_truncated_step_bootstraps_from_its_own_value():
+    """A physics restart at step 1 of 3: that step's target is r + gamma * V(s_1), not r alone, and
+    the advantage chain is cut there (no credit flows across the restart)."""
+    from interrep_mjx.rl.rollout import gae
+    r = jnp.array([[1.0], [0.0], [2.0]])
+    v = jnp.array([[0.5], [4.0], [1.0]])
+    done = jnp.array([[0.0], [1.0], [1.0]])          # the restart, then the horizon
+    trunc = jnp.array([[0.0], [1.0], [0.0]])
+    g, lam = 0.9, 0.8
+    adv, ret = gae(r, v, done, g, lam, trunc)
+    a2 = 2.0 - 1.0                                    # last step: no bootstrap past the horizon
+    a1 = 0.0 + g * 4.0 - 4.0                          # truncated: bootstraps from its own value
+    a0 = (1.0 + g * 4.0 - 0.5) + g * lam * a1
+    np.testing.assert_allclose(np.asarray(adv[:, 0]), [a0, a1, a2], rtol=1e-6)
+    np.testing.assert_allclose(np.asarray(ret), np.asarray(adv + v), rtol=1e-6)
+    # as a terminal step (restart_as_truncation=False) it would have ended with r = 0
+    adv_end, _ = gae(r, v, done, g, lam)
+    np.testing.assert_allclose(float(adv_end[1, 0]), -4.0)
+
+
+def test_initial_log_std_splits_arm_and_hand(point):
+    from interrep_mjx.rl.train import initial_log_std
+    env, _ = point
+    cfg = default_config()
+    np.testing.assert_allclose(np.exp(np.asarray(initial_log_std(env, cfg))), 1.0)  # no arm, no env default
+
+    class Arm:
+        action_size, num_arm = 5, 2
+        config = {"init_action_std": (0.03, 0.1)}
+
+    np.testing.assert_allclose(np.exp(np.asarray(initial_log_std(Arm(), cfg))), [0.03, 0.03, 0.1, 0.1, 0.1],
+                               rtol=1e-6)
+    cfg.update(init_std_arm=0.5)                    # a config value wins over the env's default
+    np.testing.assert_allclose(np.exp(np.asarray(initial_log_std(Arm(), cfg)))[:3], [0.5, 0.5, 0.1], rtol=1e-6)
+
+
+def test_explained_variance():
+    from interrep_mjx.rl.train import explained_variance
+    y = jax.random.normal(jax.random.PRNGKey(0), (1000,))
+    assert abs(float(explained_variance(y, y)) - 1.0) < 1e-6
+    assert abs(float(explained_variance(jnp.full_like(y, y.mean()), y))) < 1e-6

@@ -59,14 +59,15 @@ def parse_args(argv=None) -> argparse.Namespace:
                    help="physics solver (Newton) iterations per substep (default: the env's)")
     p.add_argument("--ls_iterations", "--ls-iterations", type=int, default=None,
                    help="line-search iterations per solver iteration (default: the env's)")
-    p.add_argument("--bc_epochs", type=int, default=200)
-    p.add_argument("--bc_lr", type=float, default=1e-5)
+    p.add_argument("--bc_epochs", type=int, default=300,
+                   help="behaviour-cloning epochs (paper: 200 at lr 1e-5, which underfits: docs/design-choices.md)")
+    p.add_argument("--bc_lr", type=float, default=1e-3)
     p.add_argument("--set", action="append", default=[], metavar="env.KEY=VALUE|train.KEY=VALUE",
                    help="override one entry of the env's or the trainer's config (repeatable), e.g. "
                         "--set env.dist_clip=0.5 --set train.npg_delta=0.1; recorded in the run")
     p.add_argument("--init_std", default=None,
                    help="ARM,HAND: the policy's initial exploration std on arm and hand actions "
-                        "(default: the env's, Adroit/Allegro grasp 0.03,0.1; mjrl and the paper: 1,1)")
+                        "(default: the env's, Adroit/Allegro grasp 0.01,0.05; mjrl and the paper: 1,1)")
     p.add_argument("--demo_candidates", type=int, default=8, help="scripted candidates per object")
     p.add_argument("--checkpoint_every", type=int, default=10)
     p.add_argument("--devices", type=int, default=None,

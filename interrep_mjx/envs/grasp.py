@@ -11,7 +11,7 @@ Allegro protocol (``allegro_config``): object mass 0.03 kg, horizon 60, success 
 more than 10 steps within 3 cm; same reward.
 
 Reward (the paper gives only R = 0.1 R_dis + R_lift + R_succ; formulas are ours):
-  R_dis  = -sum_{p in fingertips + palm} min(d_surf(p), 0.2)         [m, <= 0]
+  R_dis  = -sum_{p in fingertips + palm} min(d_surf(p), dist_clip)   [m, <= 0; dist_clip 0.5]
   R_lift = gate * (0.5 + 10 * clip(z - z_start, 0, 0.15))                 [0 or 0.5..2]
            gate = 1 if at least two hand parts (fingers, palm) touch the object
   R_succ = success_bonus (10) while |object - target| < 3 cm

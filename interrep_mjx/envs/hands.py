@@ -95,11 +95,11 @@ def hand_config() -> ml_collections.ConfigDict:
         max_contact_points=-1,    # MJX numeric; -1 keeps every candidate contact
         max_geom_pairs=4,         # MJX numeric: per collision group, test only the k closest pairs
         success_radius=0.03,
-        dist_clip=0.2,
+        dist_clip=0.5,            # m; the fingertips start ~0.21 m from the object: a 0.2 clip left no gradient
         # the policy's initial exploration std on (arm, hand) actions in [-1, 1] (rl.train.initial_log_std):
         # the actions are absolute position targets, 0.05 of an arm action moves the palm's target
         # ~3 cm, and a grasp needs ~1 cm (docs/design-choices.md, "Exploration noise")
-        init_action_std=(0.03, 0.1),
+        init_action_std=(0.01, 0.05),
     ))
 
 

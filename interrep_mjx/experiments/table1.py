@@ -54,7 +54,7 @@ def parse_args(argv=None) -> argparse.Namespace:
     p.add_argument("--horizon", type=int, default=None)
     p.add_argument("--image_size", type=int, default=224)
     p.add_argument("--encoder", default="default")
-    p.add_argument("--bc_epochs", type=int, default=200)
+    p.add_argument("--bc_epochs", type=int, default=300)
     p.add_argument("--demos", default=None, help="demo .npz for all runs (default: generated into --out)")
     p.add_argument("--demo_candidates", type=int, default=16)
     p.add_argument("--checkpoint_every", type=int, default=10)

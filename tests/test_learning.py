@@ -1,0 +1,62 @@
+"""The grasp-learning path on the grasp env itself: the privileged ``state`` feature, the demos' inputs
+and starts, one DAPG iteration's diagnostics and the BC check of iteration 0."""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from interrep_mjx.pipeline import build_observer, demo_inputs, demo_starts
+from interrep_mjx.rl import default_config, make_train
+from interrep_mjx.runs import bc_check, init_runners
+
+
+@pytest.fixture(scope="module")
+def state_setup(env, demos):
+    observer, renderer = build_observer(env, "state", None)
+    d = demos.subset(np.arange(len(demos)))
+    d.f_pro, d.action, d.qpos = d.f_pro[:, :env.horizon], d.action[:, :env.horizon], d.qpos[:, :env.horizon]
+    return observer, renderer, d, demo_inputs(env, observer, d, None, jax.random.PRNGKey(0))
+
+
+def test_state_feature_reads_the_true_state(env, demos, state_setup, vreset):
+    observer, renderer, d, samples = state_setup
+    assert renderer is None and observer.privileged
+    assert observer.vis_dim == env.observation_size("state") - env.num_pro == samples.vis.shape[1]
+    # the demos' starts are their first states: the env's observation there equals the demo sample
+    starts = demo_starts(env, d)
+    state = jax.jit(jax.vmap(env.reset_to))(jax.random.split(jax.random.PRNGKey(1), len(d)), *starts)
+    np.testing.assert_allclose(np.asarray(state.data.qpos), d.qpos[:, 0], atol=1e-5)
+    first = np.asarray(samples.vis).reshape(len(d), env.horizon, -1)[:, 0]
+    np.testing.assert_allclose(np.asarray(observer.vis(state, jax.random.PRNGKey(0))), first, atol=1e-4)
+    # later samples follow the demo: the object's height in the state is the demo's
+    obj_z = np.asarray(samples.vis).reshape(len(d), env.horizon, -1)[:, :, 2]
+    np.testing.assert_allclose(obj_z, d.qpos[:, :, env.num_pro + 2], atol=1e-5)
+    assert np.ptp(obj_z) > 0.05  # the demos lift their objects
+
+
+def test_dapg_iteration_logs_its_diagnostics_and_bc_check_runs(env, state_setup):
+    """One DAPG update of 3 worlds with the state feature: every diagnostic the issue asks for is
+    there and finite, the exploration noise starts at the env's default, and the BC check of
+    iteration 0 gives success rates."""
+    observer, _, _, samples = state_setup
+    cfg = default_config()
+    cfg.update(num_envs=3, num_iters=1, hidden=(32,), vf_minibatch_size=200)
+    fns = make_train(cfg, env, observer, samples)
+    runners, loss = init_runners(fns, observer, env, samples, None, [0], 3, 1e-3, log=lambda m: None)
+    assert loss["bc/loss_last"] < loss["bc/loss_first"]
+    std = np.exp(np.asarray(runners.params["log_std"][0]))
+    np.testing.assert_allclose(std[:env.num_arm], env.config.init_action_std[0], rtol=1e-5)
+    np.testing.assert_allclose(std[env.num_arm:], env.config.init_action_std[1], rtol=1e-5)
+    one = jax.tree.map(lambda x: x[0], runners)
+    _, m = jax.jit(fns.update)(one)
+    for key in ("env/reward/dist", "env/reward/lift", "env/reward/success", "env/lift_height",
+                "env/lift_height_max", "env/num_contacts_hand_object", "env/geom_pairs_overflow",
+                "env/physics_reset", "physics_resets", "policy_std", "policy_std_arm", "policy_std_hand",
+                "explained_variance", "explained_variance_after_fit", "demo_weight", "success_rate"):
+        assert key in m and np.isfinite(float(m[key])), key
+    np.testing.assert_allclose(float(m["demo_weight"]), cfg.lambda0, rtol=1e-6)  # iteration 0: lambda0
+    np.testing.assert_allclose(float(m["policy_std_arm"]), env.config.init_action_std[0], rtol=1e-5)
+    check = bc_check(fns, env, runners, samples, None, 3, jax.random.PRNGKey(2))
+    assert set(check) == {"bc/success_demo_starts", "bc/success_random"}
+    assert all(0.0 <= v <= 1.0 for v in check.values())
