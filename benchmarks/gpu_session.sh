@@ -34,7 +34,8 @@
 #   bash benchmarks/gpu_session.sh learning     # learning A/B (benchmarks/learning.py): VARIANTS (default
 #     "default,std1") side by side for LEARN_MIN minutes (default 7.5) with the shared train.py flags LEARN_FLAGS
 #     (default: the state feature, 256 worlds, the learning demos and their objects); $OUT/learning.tar.gz holds
-#     every run's log, config, metrics and curve; summary.json and curves.png come back beside it
+#     every run's log, config, metrics, curve and latest checkpoint; summary.json and curves.png come back beside
+#     it. LEARN_RESUME=<an earlier learning.tar.gz in the repo> continues its runs (a chunk of a longer run)
 #   bash benchmarks/gpu_session.sh worlds       # the protocol's pipeline rate by worlds per iteration: train.py
 #     for ITERS (default 3) iterations at each of WORLDS (default "1024 512") on the protocol's demos; per size
 #     $OUT/train_<N>w.log, metrics_<N>w.jsonl, config_<N>w.json. Iteration 1 compiles, the rest are the steady rate
@@ -140,7 +141,12 @@ protocol)
 learning)
   ldemos=${LEARN_DEMOS:-benchmarks/results/learning/demos.npz}
   lobjects=$(python3 -c "import numpy as np, sys; z = np.load(sys.argv[1]); print(','.join(sorted({str(z['object_names'][i]) for i in z['object_id']})))" "$ldemos")
-  timeout "${T:-590}" python benchmarks/learning.py --out /tmp/learning --minutes "${LEARN_MIN:-7.5}" \
+  resume=()
+  if [ -n "${LEARN_RESUME:-}" ]; then  # a learning.tar.gz of an earlier call: its variants continue
+    rm -rf /tmp/learn_prev && mkdir -p /tmp/learn_prev && tar xzf "$LEARN_RESUME" -C /tmp/learn_prev
+    resume=(--resume_from /tmp/learn_prev)
+  fi
+  timeout "${T:-590}" python benchmarks/learning.py --out /tmp/learning --minutes "${LEARN_MIN:-7.5}" "${resume[@]}" \
      --variants "${VARIANTS:-default,std1}" -- ${LEARN_FLAGS:---feature state --num_envs 256 --checkpoint_every 2} \
      --demos "$ldemos" --object-names "$lobjects" --iters 100000 2>&1 | quiet | tee "$OUT/learning.log"
   cp /tmp/learning/summary.json /tmp/learning/curves.png "$OUT/" 2>/dev/null

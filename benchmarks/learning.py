@@ -7,8 +7,8 @@ wall-clock budget), then their BC checks and success curves in one summary.
 Every variant is a name of VARIANTS: train.py flags put after the shared ones (given after ``--``),
 so a variant's flag wins. The runs start together, each with ``--max_minutes``; on a GPU they
 share its memory in equal parts, on a CPU each takes a core of its own. Writes per variant
-OUT/<variant>.log (its train log) and OUT/<variant>/ (config.json, metrics.jsonl, curves.png;
-no checkpoints), and OUT/summary.json (device, commands, per variant: BC check, success per
+OUT/<variant>.log (its train log) and OUT/<variant>/ (config.json, metrics.jsonl, curves.png and
+its latest checkpoint: ``--resume_from OUT`` continues every variant there), and OUT/summary.json (device, commands, per variant: BC check, success per
 iteration, final and best success) and OUT/curves.png (all variants). The learning smoke test of
 docs/results.md is one such call (``--variants default`` on a few objects).
 """
@@ -53,6 +53,9 @@ def parse_args(argv=None) -> tuple[argparse.Namespace, list[str]]:
     p.add_argument("--variants", default="default", help=f"comma list of {', '.join(VARIANTS)}")
     p.add_argument("--minutes", type=float, required=True, help="wall-clock budget of every run (train.py --max_minutes)")
     p.add_argument("--grace", type=float, default=1.5, help="minutes past the budget before a run is killed")
+    p.add_argument("--resume_from", default=None,
+                   help="an earlier OUT (or its unpacked learning.tar.gz): variants that have a checkpoint there "
+                        "continue from it (a chunk of a longer run)")
     args = p.parse_args(own)
     args.variant_list = [v for v in args.variants.split(",") if v]
     unknown = [v for v in args.variant_list if v not in VARIANTS]
@@ -94,8 +97,12 @@ def main(argv=None) -> dict:
     for i, name in enumerate(args.variant_list):
         run = runs_dir / name
         shutil.rmtree(run, ignore_errors=True)
+        earlier = Path(args.resume_from) / name if args.resume_from else None
+        resume = earlier is not None and (earlier / "checkpoints").is_dir()
+        if resume:
+            shutil.copytree(earlier, run)
         cmd = [sys.executable, str(ROOT / "train.py"), *shared, *VARIANTS[name], "--out", str(run),
-               "--max_minutes", str(args.minutes)]
+               "--max_minutes", str(args.minutes), *(["--resume"] if resume else [])]
         commands[name] = cmd[1:]
         log = open(out / f"{name}.log", "w")
         procs[name] = (subprocess.Popen(cmd, cwd=ROOT, env=_child_env(i, len(args.variant_list)), stdout=log,
@@ -125,6 +132,10 @@ def main(argv=None) -> dict:
         for f in ("config.json", "metrics.jsonl", "curves.png"):
             if (run / f).is_file():
                 shutil.copy(run / f, keep / f)
+        steps = sorted(int(c.name) for c in (run / "checkpoints").glob("*") if c.name.isdigit()) \
+            if (run / "checkpoints").is_dir() else []
+        if steps:  # the latest checkpoint is all a resume reads
+            shutil.copytree(run / "checkpoints" / str(steps[-1]), keep / "checkpoints" / str(steps[-1]))
         r = results[name]
         fs = "n/a" if r["final_success"] is None else f"{100 * r['final_success']:.1f} %"
         print(f"[learning] {name:14s} {r['iterations']:4d} iterations  BC {r['bc']}  final success {fs}", flush=True)

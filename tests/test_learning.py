@@ -60,3 +60,26 @@ def test_dapg_iteration_logs_its_diagnostics_and_bc_check_runs(env, state_setup)
     check = bc_check(fns, env, runners, samples, None, 3, jax.random.PRNGKey(2))
     assert set(check) == {"bc/success_demo_starts", "bc/success_random"}
     assert all(0.0 <= v <= 1.0 for v in check.values())
+
+
+def test_default_noise_keeps_a_demo_replay_succeeding(env, demos, vstep):
+    """The demos' actions replayed open loop from their starts, plus Gaussian noise: at the env's
+    default initial std (arm, hand) they still grasp; at std 1 (the paper's initial log-std 0) none does."""
+    pick = np.arange(3) % len(demos)               # 3 worlds: the compiled step of the other tests
+    d = demos.subset(pick)
+    starts = demo_starts(env, d)
+    reset = jax.jit(jax.vmap(env.reset_to))
+
+    def replay(arm, hand, seed=0):
+        std = jnp.concatenate([jnp.full(env.num_arm, arm), jnp.full(env.action_size - env.num_arm, hand)])
+        state = reset(jax.random.split(jax.random.PRNGKey(seed), 3), *starts)
+        key = jax.random.PRNGKey(seed + 1)
+        for t in range(env.horizon):
+            key, k = jax.random.split(key)
+            state = vstep(state, jnp.asarray(d.action[:, t]) + std * jax.random.normal(k, (3, env.action_size)))
+        return np.asarray(state.metrics["success"])
+
+    assert replay(0.0, 0.0).all()                  # noise-free, every demo replays
+    arm, hand = env.config.init_action_std
+    assert replay(arm, hand).sum() >= 2
+    assert replay(1.0, 1.0).sum() == 0

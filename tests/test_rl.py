@@ -166,6 +166,8 @@ def test_initial_log_std_splits_arm_and_hand(point):
                                rtol=1e-6)
     cfg.update(init_std_arm=0.5)                    # a config value wins over the env's default
     np.testing.assert_allclose(np.exp(np.asarray(initial_log_std(Arm(), cfg)))[:3], [0.5, 0.5, 0.1], rtol=1e-6)
+    cfg.update(use_demos=False)                     # from scratch (no clone): std 1 where not set
+    np.testing.assert_allclose(np.exp(np.asarray(initial_log_std(Arm(), cfg)))[:3], [0.5, 0.5, 1.0], rtol=1e-6)
 
 
 def test_explained_variance():

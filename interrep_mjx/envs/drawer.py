@@ -43,7 +43,6 @@ def default_config() -> ml_collections.ConfigDict:
         success_steps=10,
         success_bonus=10.0,
         dist_clip=0.5,             # the hand starts 0.15-0.3 m from the handle: keep a gradient there
-        init_action_std=(1.0, 1.0),  # from scratch: the policy has to find the handle (mjrl's std 1)
         reward_config=dict(scales=dict(dist=0.5, pull=1.0, success=1.0)),
     ))
     return cfg

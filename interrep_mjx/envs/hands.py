@@ -96,9 +96,10 @@ def hand_config() -> ml_collections.ConfigDict:
         max_geom_pairs=4,         # MJX numeric: per collision group, test only the k closest pairs
         success_radius=0.03,
         dist_clip=0.5,            # m; the fingertips start ~0.21 m from the object: a 0.2 clip left no gradient
-        # the policy's initial exploration std on (arm, hand) actions in [-1, 1] (rl.train.initial_log_std):
-        # the actions are absolute position targets, 0.05 of an arm action moves the palm's target
-        # ~3 cm, and a grasp needs ~1 cm (docs/design-choices.md, "Exploration noise")
+        # the initial exploration std on (arm, hand) actions in [-1, 1] of a policy cloned from demos
+        # (rl.train.initial_log_std; from scratch it is 1): the actions are absolute position targets,
+        # 0.05 of an arm action moves the palm's target ~3 cm, and a grasp needs ~1 cm
+        # (docs/design-choices.md, "Grasp learning")
         init_action_std=(0.01, 0.05),
     ))
 

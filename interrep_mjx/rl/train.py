@@ -73,7 +73,7 @@ def default_config() -> ml_collections.ConfigDict:
         ppo_max_grad_norm=0.5,
         freeze_projection=False,
         # initial exploration std (the policy's log-std starts at their log): arm actions, hand actions;
-        # < 0 takes the env's default (config.init_action_std), see initial_log_std
+        # < 0: the env's default after BC (config.init_action_std), 1 from scratch; see initial_log_std
         init_std_arm=-1.0,
         init_std_hand=-1.0,
     ))
@@ -137,10 +137,12 @@ def std_metrics(log_std: jax.Array, num_arm: int) -> dict:
 
 def initial_log_std(env, config: ml_collections.ConfigDict) -> jax.Array:
     """(A,) initial policy log-std: config.init_std_arm on the env's arm actions (its first
-    ``num_arm``), config.init_std_hand on the rest; an entry < 0 takes the env's own default
-    (``env.config.init_action_std``: position actuators want small stds), else 1 (mjrl, paper)."""
+    ``num_arm``), config.init_std_hand on the rest. An entry < 0 takes the default: for a policy
+    cloned from demos (DAPG with demos) the env's ``config.init_action_std`` (position actuators
+    want small stds; mjrl likewise sets the std after BC), else 1 (from scratch: mjrl, paper)."""
     num_arm = getattr(env, "num_arm", 0)
-    default = tuple(getattr(env, "config", {}).get("init_action_std", (1.0, 1.0)))
+    cloned = config.algo == "dapg" and config.use_demos
+    default = tuple(getattr(env, "config", {}).get("init_action_std", (1.0, 1.0))) if cloned else (1.0, 1.0)
     arm = config.init_std_arm if config.init_std_arm > 0 else default[0]
     hand = config.init_std_hand if config.init_std_hand > 0 else default[1]
     std = jnp.concatenate([jnp.full(num_arm, arm), jnp.full(env.action_size - num_arm, hand)])

@@ -1,0 +1,125 @@
+"""How well demos and their clones grasp: open-loop replay and behaviour cloning, both under action noise.
+
+  python benchmarks/clone.py --demos benchmarks/results/learning/demos.npz --out benchmarks/results/learning/clone_cpu.json
+  python benchmarks/clone.py --demos D.npz --bc 1e-5:200,1e-3:300 --noise 0:0,0.01:0.05,0.03:0.1 --feature state
+
+For every noise level (std of Gaussian noise on the arm and hand actions, in [-1, 1] action units):
+* replay: the demos' recorded actions, open loop, from each demo's own start (object, placement, yaw);
+* clone: for every BC setting (lr:epochs, batch 64), a policy cloned on the demos with the given feature,
+  then run closed loop from the same starts, its mean action plus the noise.
+Success is the env's criterion. The object set is the demos' objects. One CPU core or one GPU.
+"""
+
+from __future__ import annotations
+
+import argparse
+import functools
+import time
+from pathlib import Path
+
+import _common
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from interrep_mjx.assets import load_objects
+from interrep_mjx.demos.bc import behaviour_clone
+from interrep_mjx.demos.dataset import load_demos, remap_objects
+from interrep_mjx.envs import make_env
+from interrep_mjx.pipeline import build_observer, demo_inputs, demo_starts
+from interrep_mjx.rl import Normalizer, make_networks
+from interrep_mjx.rl.networks import action_dist, init_params
+from interrep_mjx.rl.rollout import collect
+
+
+def _pairs(text: str) -> list[tuple[float, float]]:
+    return [tuple(float(v) for v in item.split(":")) for item in text.split(",") if item]
+
+
+def noise_std(env, arm: float, hand: float) -> jax.Array:
+    return jnp.concatenate([jnp.full(env.num_arm, arm), jnp.full(env.action_size - env.num_arm, hand)])
+
+
+def clone_rollout(env, observer, nets, norm, starts):
+    """(params, std (A,), key) -> success rate of a policy's episodes from ``starts``: its mean action
+    plus noise of that std (the mean alone where std is 0). Two compiled programs serve every policy."""
+    @functools.partial(jax.jit, static_argnames="noisy")
+    def run(params, std, key, noisy):
+        p = {**params, "log_std": jnp.log(jnp.maximum(std, 1e-6))}
+        trs, _ = collect(env, observer, nets, p, norm, key, starts.object_id.shape[0], deterministic=not noisy,
+                         starts=starts)
+        return trs.success[-1].mean()
+    return lambda params, std, key: run(params, std, key, noisy=bool(std.max() > 0))
+
+
+def main(argv=None) -> dict:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--demos", required=True)
+    p.add_argument("--feature", default="state", help="the clone's inputs (state or proprio: no encoder here)")
+    p.add_argument("--bc", default="1e-5:200,1e-3:300", help="BC settings lr:epochs, comma list ('' for none)")
+    p.add_argument("--noise", default="0:0,0.01:0.05,0.03:0.1", help="noise levels arm:hand, comma list")
+    p.add_argument("--repeats", type=int, default=3, help="noise draws per noisy level")
+    p.add_argument("--no-replay", action="store_true")
+    p.add_argument("--out", default=None, help="JSON output (default: benchmarks/results/clone_<device>.json)")
+    args = p.parse_args(argv)
+    raw = load_demos(args.demos)
+    names = sorted({raw.object_names[i] for i in raw.object_id})
+    env = make_env("adroit_grasp" if raw.meta.get("hand", "adroit") == "adroit" else "allegro_grasp",
+                   load_objects(None, names))
+    demos = remap_objects(raw, list(env.bank.names))
+    demos = demos.subset(np.arange(len(demos)))
+    demos.qpos, demos.f_pro, demos.action = (x[:, :env.horizon] for x in (demos.qpos, demos.f_pro, demos.action))
+    starts, n = demo_starts(env, demos), len(demos)
+    noises = _pairs(args.noise)
+    out = dict(device=_common.device_info(), demos=args.demos, demo_meta=demos.meta, num_demos=n, objects=names,
+               feature=args.feature, replay={}, clone={})
+
+    def draws(fn, arm, hand):
+        reps = 1 if arm == hand == 0 else args.repeats
+        return float(np.mean([fn(noise_std(env, arm, hand), jax.random.PRNGKey(k)) for k in range(reps)]))
+
+    if not args.no_replay:
+        actions = jnp.asarray(demos.action).swapaxes(0, 1)                       # (T, D, A)
+
+        @jax.jit
+        def replay(std, key):
+            state = jax.vmap(env.reset_to)(jax.random.split(key, n), *starts)
+
+            def body(s, x):
+                a, k = x
+                return jax.vmap(env.step)(s, a + std * jax.random.normal(k, a.shape)), None
+            state, _ = jax.lax.scan(body, state, (actions, jax.random.split(key, actions.shape[0])))
+            return state.metrics["success"].mean()
+
+        for arm, hand in noises:
+            out["replay"][f"{arm}:{hand}"] = rate = draws(replay, arm, hand)
+            print(f"replay, noise {arm}/{hand}: success {100 * rate:.1f} %", flush=True)
+
+    observer, _ = build_observer(env, args.feature, None)
+    samples = demo_inputs(env, observer, demos, None, jax.random.PRNGKey(7))
+    nets = make_networks(env.action_size)
+    norm = Normalizer.fit(samples.pro, samples.vis)
+    run = clone_rollout(env, observer, nets, norm, starts)
+    for lr, epochs in _pairs(args.bc):
+        t0 = time.time()
+        p0 = init_params(nets, jax.random.PRNGKey(0), observer.pro_dim, observer.vis_dim, env.action_size)
+        params, losses = jax.jit(lambda p: behaviour_clone(nets, p, norm, samples, jax.random.PRNGKey(1),
+                                                           int(epochs), 64, lr))(p0)
+        mean, _ = action_dist(nets, params, norm, samples.pro, samples.vis)
+        err = np.asarray(mean - samples.action)
+        row = dict(lr=lr, epochs=int(epochs), loss_first=float(losses[0]), loss_last=float(losses[-1]),
+                   rms_arm=float(np.sqrt((err[:, :env.num_arm] ** 2).mean())),
+                   rms_hand=float(np.sqrt((err[:, env.num_arm:] ** 2).mean())), bc_s=time.time() - t0, success={})
+
+        for arm, hand in noises:
+            row["success"][f"{arm}:{hand}"] = rate = draws(functools.partial(run, params), arm, hand)
+            print(f"clone lr {lr} x {int(epochs)} epochs (rms arm {row['rms_arm']:.4f}, hand {row['rms_hand']:.4f}), "
+                  f"noise {arm}/{hand}: success {100 * rate:.1f} %", flush=True)
+        out["clone"][f"{lr}:{int(epochs)}"] = row
+    path = Path(args.out) if args.out else _common.RESULTS / f"clone_{_common.tag(out['device'])}.json"
+    _common.write_json(path.name, out, path.parent)
+    return out
+
+
+if __name__ == "__main__":
+    main()
