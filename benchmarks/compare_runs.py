@@ -28,7 +28,7 @@ def main(argv=None) -> None:
         run = Path(path)
         if not (run / "metrics.jsonl").is_file():
             p.error(f"{path}: no metrics.jsonl")
-        runs[label] = read_metrics(run)
+        runs[label] = [r for r in read_metrics(run) if "success_rate" in r]  # not the BC check's row 0
         stem = f"{args.name}_{label.lower()}"
         shutil.copy(run / "metrics.jsonl", RESULTS / f"{stem}_metrics.jsonl")
         shutil.copy(run / "config.json", RESULTS / f"{stem}_config.json")

@@ -147,6 +147,7 @@ learning)
     resume=(--resume_from /tmp/learn_prev)
   fi
   timeout "${T:-590}" python benchmarks/learning.py --out /tmp/learning --minutes "${LEARN_MIN:-7.5}" "${resume[@]}" \
+     --grace "${LEARN_GRACE:-1.5}" \
      --variants "${VARIANTS:-default,std1}" -- ${LEARN_FLAGS:---feature state --num_envs 256 --checkpoint_every 2} \
      --demos "$ldemos" --object-names "$lobjects" --iters 100000 2>&1 | quiet | tee "$OUT/learning.log"
   cp /tmp/learning/summary.json /tmp/learning/curves.png "$OUT/" 2>/dev/null

@@ -22,6 +22,7 @@ import sys
 import tarfile
 from pathlib import Path
 
+from interrep_mjx.rl.checkpoint import completed_iterations
 from interrep_mjx.runs import env_config
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -41,7 +42,8 @@ def _member(tar: tarfile.TarFile, name: str) -> bytes | None:
 
 
 def _iterations(metrics: bytes | None) -> int:
-    return 0 if metrics is None else sum(1 for line in metrics.decode().splitlines() if line.strip())
+    rows = [] if metrics is None else [json.loads(line) for line in metrics.decode().splitlines() if line.strip()]
+    return completed_iterations(rows)
 
 
 def device_of(log: str) -> str:

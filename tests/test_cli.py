@@ -30,6 +30,9 @@ def _returns(run: Path):
     (["--ls_iterations", "0"], "--ls_iterations must be >= 1"),
     (["--timestep", "0"], "--timestep must be > 0"),
     (["--task", "point_reach", "--solver_iterations", "5"], "the point_reach task has no MJX solver"),
+    (["--iters", "0"], "--iters must be >= 1"),
+    (["--init_std", "0.1"], "--init_std must be two positive numbers"),
+    (["--set", "dist_clip=0.2"], "expected env.KEY=VALUE or train.KEY=VALUE"),
 ])
 def test_bad_flags_give_one_line_errors(flags, message):
     out = subprocess.run([sys.executable, "train.py", *flags], cwd=ROOT, capture_output=True, text=True,

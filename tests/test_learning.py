@@ -83,3 +83,21 @@ def test_default_noise_keeps_a_demo_replay_succeeding(env, demos, vstep):
     arm, hand = env.config.init_action_std
     assert replay(arm, hand).sum() >= 2
     assert replay(1.0, 1.0).sum() == 0
+
+
+def test_overrides_reach_the_configs_and_bad_keys_are_refused():
+    from interrep_mjx.rl.checkpoint import completed_iterations
+    from interrep_mjx.runs import apply_overrides, parse_override
+    assert parse_override("env.reward_config.scales.dist=0.2") == ("env", "reward_config.scales.dist", 0.2)
+    assert parse_override("train.restart_as_truncation=False") == ("train", "restart_as_truncation", False)
+    assert parse_override("train.demo_term=pooled") == ("train", "demo_term", "pooled")
+    cfg = default_config()
+    apply_overrides(cfg, {"npg_delta": 0.2, "demo_term": "pooled"}, "train")
+    assert cfg.npg_delta == 0.2 and cfg.demo_term == "pooled"
+    with pytest.raises(SystemExit, match="no such key"):
+        apply_overrides(cfg, {"npg_deltaa": 0.2}, "train")
+    with pytest.raises(SystemExit, match="npg_delta"):
+        apply_overrides(cfg, {"npg_delta": "big"}, "train")
+    # a run's metrics start with the BC check's row 0, which is not an iteration
+    assert completed_iterations([{"iteration": 0}, {"iteration": 1}, {"iteration": 2}]) == 2
+    assert completed_iterations([]) == 0

@@ -89,8 +89,8 @@ def main(argv=None) -> dict:
     t0 = time.time()
     left = lambda: None if args.max_minutes is None else args.max_minutes - (time.time() - t0) / 60
     from interrep_mjx.cli import evaluate, train
-    from interrep_mjx.rl.checkpoint import plot_curves, read_metrics
-    done = lambda run: len(read_metrics(run))  # iterations finished (one metrics row each)
+    from interrep_mjx.rl.checkpoint import completed_iterations, plot_curves, read_metrics
+    done = lambda run: completed_iterations(read_metrics(run))  # iterations finished
 
     train_names, test_names = split_objects(args.objects, parse_names(args.test_names))
     args.out.mkdir(parents=True, exist_ok=True)

@@ -4,7 +4,8 @@ run_dir/
   config.json          every setting of the run (CLI flags + env and train configs)
   checkpoints/<iter>/  orbax checkpoints (the encoder variables are not stored: they are
                        rebuilt from config['encoder'])
-  metrics.jsonl        one line per iteration (mean over seeds and the per-seed values)
+  metrics.jsonl        one line per iteration (mean over seeds and the per-seed values); a run that
+                       cloned demos starts with a line of iteration 0 (BC losses, the clone's success)
   curves.png           success rate, return and reward terms vs iteration (paper Fig. 2 style)
 """
 
@@ -111,6 +112,12 @@ def append_metrics(run_dir: Path, rows: list[dict]) -> None:
 def read_metrics(run_dir: Path) -> list[dict]:
     path = Path(run_dir) / "metrics.jsonl"
     return [json.loads(line) for line in path.read_text().splitlines() if line.strip()] if path.is_file() else []
+
+
+def completed_iterations(rows: list[dict]) -> int:
+    """RL iterations a run's metric rows record: the last row's iteration (a row 0, the BC check,
+    is not an iteration)."""
+    return max((int(r["iteration"]) for r in rows), default=0)
 
 
 def truncate_metrics(run_dir: Path, last_iteration: int) -> None:

@@ -12,12 +12,12 @@ PureJaxRL shape: ``fns = make_train(config, env, observer, demos)`` gives
 All are pure; jit them, and vmap ``init``/``update`` over seeds to train several seeds in
 one compiled program.
 
-DAPG (``algo='dapg'``): policy gradient on whitened GAE advantages plus the demo term
-lambda0 * lambda1^k * max(A) on demonstration (s, a) pairs (Eq. 7; mjrl concatenates both
-sample sets and averages), natural gradient by CG on the Fisher (KL Hessian), step
-alpha = sqrt(2 delta / g^T F^-1 g). ``use_demos=False`` is the from-scratch variant
-(Eq. 10). The value baseline is fitted by Adam on the GAE returns. The projections
-(FC128) are frozen (trained by BC).
+DAPG (``algo='dapg'``): policy gradient on whitened GAE advantages plus the demo term, weight
+lambda0 * lambda1^k on the demonstrations' mean log-likelihood (Eq. 7; ``demo_term``), natural
+gradient by CG on the Fisher (KL Hessian), step alpha = sqrt(2 delta / g^T F^-1 g).
+``use_demos=False`` is the from-scratch variant (Eq. 10). A physics restart is a truncation
+(bootstrapped from the value). The value baseline (inputs: features and t / horizon) is fitted
+by Adam on the GAE returns. The projections (FC128) are frozen (trained by BC).
 PPO (``algo='ppo'``): clipped surrogate, value loss, running observation normalisation;
 the projections train too unless ``freeze_projection``.
 A non-finite loss or update leaves the parameters unchanged and counts in ``nan_skipped``.
