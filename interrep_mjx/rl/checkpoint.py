@@ -157,7 +157,8 @@ def plot_curves(run_dir: Path, runs: dict[str, list[dict]] | None = None, out: P
     axes[1].set(xlabel="iteration", ylabel="episode return")
     axes[2].set(xlabel="iteration", ylabel="reward term, mean per step (unscaled)", yscale="symlog")
     axes[0].legend(fontsize=8)
-    axes[2].legend(fontsize=7)
+    if axes[2].get_legend_handles_labels()[0]:  # tasks without named reward terms leave it empty
+        axes[2].legend(fontsize=7)
     fig.tight_layout()
     out = Path(out) if out else Path(run_dir) / "curves.png"
     fig.savefig(out, dpi=120)
