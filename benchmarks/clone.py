@@ -36,10 +36,6 @@ def _pairs(text: str) -> list[tuple[float, float]]:
     return [tuple(float(v) for v in item.split(":")) for item in text.split(",") if item]
 
 
-def noise_std(env, arm: float, hand: float) -> jax.Array:
-    return jnp.concatenate([jnp.full(env.num_arm, arm), jnp.full(env.action_size - env.num_arm, hand)])
-
-
 def clone_rollout(env, observer, nets, norm, starts):
     """(params, std (A,), key) -> success rate of a policy's episodes from ``starts``: its mean action
     plus noise of that std (the mean alone where std is 0). Two compiled programs serve every policy."""
@@ -76,7 +72,7 @@ def main(argv=None) -> dict:
 
     def draws(fn, arm, hand):
         reps = 1 if arm == hand == 0 else args.repeats
-        return float(np.mean([fn(noise_std(env, arm, hand), jax.random.PRNGKey(k)) for k in range(reps)]))
+        return float(np.mean([fn(env.per_part(arm, hand), jax.random.PRNGKey(k)) for k in range(reps)]))
 
     if not args.no_replay:
         actions = jnp.asarray(demos.action).swapaxes(0, 1)                       # (T, D, A)

@@ -71,7 +71,7 @@ def test_default_noise_keeps_a_demo_replay_succeeding(env, demos, vstep):
     reset = jax.jit(jax.vmap(env.reset_to))
 
     def replay(arm, hand, seed=0):
-        std = jnp.concatenate([jnp.full(env.num_arm, arm), jnp.full(env.action_size - env.num_arm, hand)])
+        std = env.per_part(arm, hand)
         state = reset(jax.random.split(jax.random.PRNGKey(seed), 3), *starts)
         key = jax.random.PRNGKey(seed + 1)
         for t in range(env.horizon):

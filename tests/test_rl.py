@@ -5,7 +5,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from interrep_mjx.envs import make_env
+from interrep_mjx.envs import MjxEnv, make_env
 from interrep_mjx.rl import Demos, Observer, default_config, make_train
 from interrep_mjx.rl.networks import gaussian_kl, init_params, log_prob, make_networks, policy_dist
 from interrep_mjx.rl.npg import conjugate_gradient, fisher_vector_product
@@ -158,7 +158,7 @@ def test_initial_log_std_splits_arm_and_hand(point):
     cfg = default_config()
     np.testing.assert_allclose(np.exp(np.asarray(initial_log_std(env, cfg))), 1.0)  # no arm, no env default
 
-    class Arm:
+    class Arm(MjxEnv):
         action_size, num_arm = 5, 2
         config = {"init_action_std": (0.03, 0.1)}
 

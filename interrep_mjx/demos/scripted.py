@@ -178,8 +178,7 @@ def rollout(env: GraspEnv, script: ScriptedGrasp, rng: jax.Array, object_ids: ja
     k_reset, k_noise = jax.random.split(rng)
     state = jax.vmap(env.reset)(jax.random.split(k_reset, b), object_ids)
     plan = jax.vmap(script.plan)(state, params)
-    std = jnp.zeros(env.action_size) if noise is None else \
-        jnp.concatenate([jnp.full(env.num_arm, noise[0]), jnp.full(env.action_size - env.num_arm, noise[1])])
+    std = env.per_part(*(noise or (0.0, 0.0)))
 
     def body(carry, k):
         st, sc = carry

@@ -35,10 +35,16 @@ class State:
 
 
 class MjxEnv:
-    """Interface of every env in the registry."""
+    """Interface of every env in the registry. The first ``num_arm`` actions move an arm (0: none)."""
 
     action_size: int
     horizon: int
+    num_arm: int = 0
+
+    def per_part(self, arm: float, hand: float) -> jax.Array:
+        """(action_size,) vector of ``arm`` on the arm's actions and ``hand`` on the rest (e.g. noise stds)."""
+        return jnp.concatenate([jnp.full(self.num_arm, arm, jnp.float32),
+                                jnp.full(self.action_size - self.num_arm, hand, jnp.float32)])
 
     def reset(self, rng: jax.Array, object_id: jax.Array | None = None) -> State:
         raise NotImplementedError

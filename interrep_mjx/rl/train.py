@@ -140,13 +140,11 @@ def initial_log_std(env, config: ml_collections.ConfigDict) -> jax.Array:
     ``num_arm``), config.init_std_hand on the rest. An entry < 0 takes the default: for a policy
     cloned from demos (DAPG with demos) the env's ``config.init_action_std`` (position actuators
     want small stds; mjrl likewise sets the std after BC), else 1 (from scratch: mjrl, paper)."""
-    num_arm = getattr(env, "num_arm", 0)
     cloned = config.algo == "dapg" and config.use_demos
     default = tuple(getattr(env, "config", {}).get("init_action_std", (1.0, 1.0))) if cloned else (1.0, 1.0)
     arm = config.init_std_arm if config.init_std_arm > 0 else default[0]
     hand = config.init_std_hand if config.init_std_hand > 0 else default[1]
-    std = jnp.concatenate([jnp.full(num_arm, arm), jnp.full(env.action_size - num_arm, hand)])
-    return jnp.log(std)
+    return jnp.log(env.per_part(arm, hand))
 
 
 def _finite(tree) -> jax.Array:
@@ -171,7 +169,7 @@ def make_train(config: ml_collections.ConfigDict, env, observer: Observer, demos
     vf_opt = optax.adam(cfg.vf_lr)
     ppo_opt = optax.chain(optax.clip_by_global_norm(cfg.ppo_max_grad_norm), optax.adam(cfg.ppo_lr))
     n = cfg.num_envs
-    num_arm = getattr(env, "num_arm", 0)
+    num_arm = env.num_arm
     log_std0 = initial_log_std(env, cfg)
 
     def init(key, params=None, norm=None, aux=None) -> RunnerState:
