@@ -216,16 +216,21 @@ def init_runners(fns, observer, env, demos, aux, seeds, bc_epochs, bc_lr, log=pr
     return runners, loss
 
 
+BC_CHECK_WORLDS = 32  # random placements of the BC check (a CPU run renders and encodes each of their images)
+
+
 def bc_check(fns, env, runners, demos, aux, num_envs: int, key) -> dict:
     """Closed-loop, deterministic success of every seed's (cloned) policy (iteration 0 of a run):
-    from the demos' own starts, and at random placements of every object (num_envs worlds, objects
-    in turn). Returns the mean over seeds of each: bc/success_demo_starts, bc/success_random."""
+    from the demos' own starts, and at random placements of every object (min(num_envs,
+    BC_CHECK_WORLDS) worlds, objects in turn). Returns the mean over seeds of each:
+    bc/success_demo_starts, bc/success_random."""
     import jax
     import jax.numpy as jnp
     from interrep_mjx.rl.rollout import Starts
 
-    ids = jnp.arange(num_envs) % env.num_objects
-    placed = jax.vmap(env.reset)(jax.random.split(jax.random.fold_in(key, 1), num_envs), ids)
+    n_random = min(num_envs, BC_CHECK_WORLDS)
+    ids = jnp.arange(n_random) % env.num_objects
+    placed = jax.vmap(env.reset)(jax.random.split(jax.random.fold_in(key, 1), n_random), ids)
     xy, yaw = jax.vmap(env.placement)(placed.data.qpos)
     d = demos.starts
     starts = Starts(jnp.concatenate([d.object_id, ids]), jnp.concatenate([d.xy, xy]), jnp.concatenate([d.yaw, yaw]))
