@@ -12,13 +12,14 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+from pathlib import Path
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 
 from interrep_mjx.demos.dataset import DemoSet, save_demos
-from interrep_mjx.demos.scripted import default_params, jit_rollout, sample_params
+from interrep_mjx.demos.scripted import default_params, jit_rollout, rollouts_in_batches, sample_params
 from interrep_mjx.runs import hand_scene_digest, physics_of
 
 
@@ -35,23 +36,10 @@ def generate_demos(env, key: jax.Array, candidates: int = 16, keep: int = 8, bat
     params = sample_params(k_params, len(ids))
     first = jax.tree.map(lambda d, p: p.at[::candidates].set(d), default_params(), params)  # one default each
     run = jit_rollout(env, steps, None if noise is None else tuple(map(float, noise)))
-    out = dict(qpos=[], f_pro=[], action=[], success=[])
     t0 = time.time()
-    for start in range(0, len(ids), batch):
-        sl = slice(start, start + batch)
-        pad = batch - len(ids[sl]) if len(ids) > batch else 0
-        b_ids = np.concatenate([ids[sl], np.zeros(pad, int)])
-        b_par = jax.tree.map(lambda x: jnp.concatenate([x[sl], jnp.repeat(x[:1], pad, 0)]), first)
-        final, traj = run(jax.random.fold_in(k_roll, start), jnp.asarray(b_ids, jnp.int32), b_par)
-        n = len(ids[sl])
-        out["qpos"].append(np.asarray(traj["qpos"]).swapaxes(0, 1)[:n])
-        out["f_pro"].append(np.asarray(traj["f_pro"]).swapaxes(0, 1)[:n])
-        out["action"].append(np.asarray(traj["action"]).swapaxes(0, 1)[:n])
-        out["success"].append(np.asarray(final.metrics["success"])[:n] > 0)
-        if verbose:
-            print(f"demos: {min(start + batch, len(ids))}/{len(ids)} rollouts, {time.time() - t0:.0f} s",
-                  file=sys.stderr)
-    cat = {k: np.concatenate(v) for k, v in out.items()}
+    progress = (lambda done, n: print(f"demos: {done}/{n} rollouts, {time.time() - t0:.0f} s", file=sys.stderr)
+                ) if verbose else None
+    cat = rollouts_in_batches(run, k_roll, ids, first, min(batch, len(ids)), progress=progress)
     rates = {name: float(cat["success"][ids == i].mean()) for i, name in enumerate(env.bank.names)}
     chosen = np.concatenate([np.flatnonzero(cat["success"] & (ids == i))[:keep] for i in range(n_obj)])
     meta = dict(hand=env.config.hand, horizon=env.horizon, generator="scripted_grasp_search",
@@ -63,7 +51,14 @@ def generate_demos(env, key: jax.Array, candidates: int = 16, keep: int = 8, bat
 
 
 def main(argv=None) -> None:
+    """python -m interrep_mjx.demos.generate; a bad input ends in one line on stderr (``run_cli``)."""
+    from interrep_mjx.cli.common import run_cli
+    run_cli("generate", _generate_main, argv)
+
+
+def _generate_main(argv: list[str]) -> None:
     from interrep_mjx.assets import ObjectError, load_objects, parse_names
+    from interrep_mjx.cli.common import add_debug_flag
     from interrep_mjx.envs import HANDS, make_env
 
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -76,14 +71,20 @@ def main(argv=None) -> None:
     p.add_argument("--batch", type=int, default=1024)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--noise", default=None, help="ARM,HAND: DART action noise std of the rollouts (default none)")
+    add_debug_flag(p)
     args = p.parse_args(argv)
+    for flag in ("candidates", "keep", "batch"):
+        if getattr(args, flag) < 1:
+            p.error(f"--{flag} must be >= 1, got {getattr(args, flag)}")
+    if Path(args.out).is_dir():
+        p.error(f"--out {args.out}: a folder, not a .npz file")
     noise = None
     if args.noise:
         try:
             noise = tuple(float(v) for v in args.noise.split(","))
         except ValueError:
             noise = ()
-        if len(noise) != 2 or min(noise) < 0:
+        if len(noise) != 2 or not all(v >= 0 for v in noise):
             p.error(f"--noise must be two numbers >= 0, ARM,HAND; got {args.noise!r}")
     try:
         objects = load_objects(args.objects, parse_names(args.object_names))

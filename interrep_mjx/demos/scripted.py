@@ -172,7 +172,7 @@ def rollout(env: GraspEnv, script: ScriptedGrasp, rng: jax.Array, object_ids: ja
     the states a noisy policy reaches, 'action' stays the script's clean action, its label there).
 
     Returns (final State (B, ...), per-step trajectory dict of (T, B, ...) arrays:
-    'qpos', 'f_pro', 'state', 'action', 'reward', 'success')."""
+    'qpos', 'f_pro', 'state', 'action', 'reward', 'success', 'lift' (the object's height above its start, m))."""
     steps = steps or env.horizon
     b = object_ids.shape[0]
     k_reset, k_noise = jax.random.split(rng)
@@ -186,7 +186,7 @@ def rollout(env: GraspEnv, script: ScriptedGrasp, rng: jax.Array, object_ids: ja
         executed = jnp.clip(action + std * jax.random.normal(k, action.shape), -1.0, 1.0)
         nxt = jax.vmap(env.step)(st, executed)
         out = dict(qpos=st.data.qpos, f_pro=st.obs["f_pro"], state=st.obs["state"], action=action,
-                   reward=nxt.reward, success=nxt.metrics["success"])
+                   reward=nxt.reward, success=nxt.metrics["success"], lift=nxt.metrics["lift_height"])
         return (nxt, sc), out
 
     (state, _), traj = jax.lax.scan(body, (state, plan), jax.random.split(k_noise, steps))
@@ -215,3 +215,29 @@ def object_heights(env: GraspEnv, traj: dict) -> np.ndarray:
 def held_after_lift(env: GraspEnv, traj: dict, steps: int = 200, min_height: float = 0.08) -> np.ndarray:
     """(B,) bool: the object stayed above ``min_height`` for ``steps`` env steps after the lift."""
     return (object_heights(env, traj)[LIFTED_BY:LIFTED_BY + steps] > min_height).all(0)
+
+
+def rollouts_in_batches(run: Callable, key: jax.Array, object_ids: np.ndarray, params: GraspParams,
+                        batch: int, keys: tuple[str, ...] = ("qpos", "f_pro", "action"),
+                        progress: Callable[[int, int], None] | None = None) -> dict:
+    """``jit_rollout``'s ``run`` over N candidates, ``batch`` worlds per call (a short last batch is
+    padded with copies of the first candidate: every call has one shape, one compiled program).
+
+    Returns numpy arrays: the trajectory entries ``keys`` (N, T, ...), 'success' (N,) bool and
+    'lift_max' (N,) the object's highest lift above its start [m]; progress(done, N) after each call."""
+    n = len(object_ids)
+    out = {k: [] for k in (*keys, "success", "lift_max")}
+    for start in range(0, n, batch):
+        sl = slice(start, start + batch)
+        pad = batch - len(object_ids[sl])
+        ids = np.concatenate([object_ids[sl], np.repeat(object_ids[:1], pad)]).astype(np.int32)
+        par = jax.tree.map(lambda x: jnp.concatenate([x[sl], jnp.repeat(x[:1], pad, 0)]), params)
+        final, traj = run(jax.random.fold_in(key, start), jnp.asarray(ids), par)
+        m = len(object_ids[sl])
+        for k in keys:
+            out[k].append(np.asarray(traj[k]).swapaxes(0, 1)[:m])
+        out["success"].append(np.asarray(final.metrics["success"])[:m] > 0)
+        out["lift_max"].append(np.asarray(traj["lift"]).max(0)[:m])
+        if progress:
+            progress(min(start + batch, n), n)
+    return {k: np.concatenate(v) for k, v in out.items()}
