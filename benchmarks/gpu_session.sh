@@ -35,13 +35,18 @@
 #     "default,std1") side by side for LEARN_MIN minutes (default 7.5) with the shared train.py flags LEARN_FLAGS
 #     (default: the state feature, 256 worlds, the learning demos and their objects); $OUT/learning.tar.gz holds
 #     every run's log, config, metrics, curve and latest checkpoint; summary.json and curves.png come back beside
-#     it. LEARN_RESUME=<an earlier learning.tar.gz in the repo> continues its runs (a chunk of a longer run)
+#     it. LEARN_RESUME=<an earlier learning.tar.gz in the repo> continues its runs (a chunk of a longer run);
+#     LEARN_MEM (0.9) is the GPU memory share of all runs together (less beside a SYN_BG synthesis)
+#   bash benchmarks/gpu_session.sh synthesis    # batched grasp synthesis (python -m interrep_mjx.demos.synthesize) on
+#     SYN_OBJECTS (default: the embedded set), SYN_CANDIDATES (64) per object x SYN_ROUNDS (4), DART noise SYN_NOISE
+#     (0.01,0.05); $OUT/synthesis.npz, synthesis.synthesis.json and synthesis.log. SYN_BG=1 runs it beside the
+#     jobs after it on the same GPU (the script waits for it at the end)
 #   bash benchmarks/gpu_session.sh worlds       # the protocol's pipeline rate by worlds per iteration: train.py
 #     for ITERS (default 3) iterations at each of WORLDS (default "1024 512") on the protocol's demos; per size
 #     $OUT/train_<N>w.log, metrics_<N>w.jsonl, config_<N>w.json. Iteration 1 compiles, the rest are the steady rate
 # Needs the carried .whl (mujoco, mujoco-mjx, ...), .cache (processed objects, demos) and .gl (EGL).
 set -u
-jobs="throughput flags solver encoder profile hlo physics mae train compare protocol worlds learning"
+jobs="throughput flags solver encoder profile hlo physics mae train compare protocol worlds learning synthesis"
 [ $# -ge 1 ] || { echo "usage: gpu_session.sh JOB... (JOB: $jobs)"; exit 2; }
 for job in "$@"; do  # check every name before spending device time on any
   [[ " $jobs " == *" $job "* ]] || { echo "unknown job $job (jobs: $jobs)"; exit 2; }
@@ -147,11 +152,19 @@ learning)
     resume=(--resume_from /tmp/learn_prev)
   fi
   timeout "${T:-590}" python benchmarks/learning.py --out /tmp/learning --minutes "${LEARN_MIN:-7.5}" "${resume[@]}" \
-     --grace "${LEARN_GRACE:-1.5}" \
+     --mem_fraction "${LEARN_MEM:-0.9}" --grace "${LEARN_GRACE:-1.5}" \
      --variants "${VARIANTS:-default,std1}" -- ${LEARN_FLAGS:---feature state --num_envs 256 --checkpoint_every 2} \
      --demos "$ldemos" --object-names "$lobjects" --iters 100000 2>&1 | quiet | tee "$OUT/learning.log"
   cp /tmp/learning/summary.json /tmp/learning/curves.png "$OUT/" 2>/dev/null
   tar czf "$OUT/learning.tar.gz" -C /tmp/learning --exclude=runs . ;;
+synthesis)
+  syn() {
+    objs=(); [ -n "${SYN_OBJECTS:-}" ] && objs=(--objects "$SYN_OBJECTS")
+    XLA_PYTHON_CLIENT_MEM_FRACTION=${SYN_MEM:-0.3} timeout "${T_SYN:-540}" python -m interrep_mjx.demos.synthesize \
+       --out "$OUT/synthesis.npz" "${objs[@]}" --candidates "${SYN_CANDIDATES:-64}" --rounds "${SYN_ROUNDS:-4}" \
+       --keep "${SYN_KEEP:-8}" --noise "${SYN_NOISE:-0.01,0.05}" 2>&1 | quiet > "$OUT/synthesis.log"
+  }
+  if [ -n "${SYN_BG:-}" ]; then syn & else syn; fi ;;
 worlds)
   for n in ${WORLDS:-1024 512}; do
     TRAIN_ENVS=$n DEMOS=${DEMOS:-benchmarks/results/protocol_512w/demos.npz} RUN_DIR=/tmp/worlds_$n \
@@ -160,4 +173,5 @@ worlds)
   done ;;
 esac
 done
+wait  # a background job (SYN_BG)
 true

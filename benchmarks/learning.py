@@ -52,6 +52,8 @@ def parse_args(argv=None) -> tuple[argparse.Namespace, list[str]]:
     p.add_argument("--out", required=True, help="output folder")
     p.add_argument("--variants", default="default", help=f"comma list of {', '.join(VARIANTS)}")
     p.add_argument("--minutes", type=float, required=True, help="wall-clock budget of every run (train.py --max_minutes)")
+    p.add_argument("--mem_fraction", type=float, default=0.9,
+                   help="GPU: the share of its memory all runs together take (equal parts)")
     p.add_argument("--grace", type=float, default=1.5, help="minutes past the budget before a run is killed")
     p.add_argument("--resume_from", default=None,
                    help="an earlier OUT (or its unpacked learning.tar.gz): variants that have a checkpoint there "
@@ -67,9 +69,9 @@ def parse_args(argv=None) -> tuple[argparse.Namespace, list[str]]:
     return args, shared
 
 
-def _child_env(i: int, n: int) -> dict:
+def _child_env(i: int, n: int, mem_fraction: float) -> dict:
     env = dict(os.environ, PYTHONUNBUFFERED="1")
-    env["XLA_PYTHON_CLIENT_MEM_FRACTION"] = f"{0.9 / n:.3f}"  # GPU: equal shares of its memory
+    env["XLA_PYTHON_CLIENT_MEM_FRACTION"] = f"{mem_fraction / n:.3f}"  # GPU: equal shares of its memory
     env["INTERREP_MJX_PIN_CORE"] = str(i)                     # CPU: one core each (modulo the cores there)
     return env
 
@@ -105,8 +107,8 @@ def main(argv=None) -> dict:
                "--max_minutes", str(args.minutes), *(["--resume"] if resume else [])]
         commands[name] = cmd[1:]
         log = open(out / f"{name}.log", "w")
-        procs[name] = (subprocess.Popen(cmd, cwd=ROOT, env=_child_env(i, len(args.variant_list)), stdout=log,
-                                        stderr=subprocess.STDOUT), log)
+        env = _child_env(i, len(args.variant_list), args.mem_fraction)
+        procs[name] = (subprocess.Popen(cmd, cwd=ROOT, env=env, stdout=log, stderr=subprocess.STDOUT), log)
         print(f"[learning] started {name}: {' '.join(cmd[1:])}", flush=True)
     deadline = t0 + 60 * (args.minutes + args.grace)
     codes = {}

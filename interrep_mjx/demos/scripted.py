@@ -217,11 +217,12 @@ def held_after_lift(env: GraspEnv, traj: dict, steps: int = 200, min_height: flo
     return (object_heights(env, traj)[LIFTED_BY:LIFTED_BY + steps] > min_height).all(0)
 
 
-def rollouts_in_batches(run: Callable, key: jax.Array, object_ids: np.ndarray, params: GraspParams,
+def rollouts_in_batches(run: Callable, key: jax.Array, object_ids: np.ndarray, inputs,
                         batch: int, keys: tuple[str, ...] = ("qpos", "f_pro", "action"),
                         progress: Callable[[int, int], None] | None = None) -> dict:
-    """``jit_rollout``'s ``run`` over N candidates, ``batch`` worlds per call (a short last batch is
-    padded with copies of the first candidate: every call has one shape, one compiled program).
+    """run(key, object_ids (B,), inputs (B, ...)) -> (final State, trajectory of (T, B, ...)), as
+    ``jit_rollout``'s (inputs: GraspParams), over N worlds, ``batch`` per call (a short last batch is
+    padded with copies of the first world: every call has one shape, one compiled program).
 
     Returns numpy arrays: the trajectory entries ``keys`` (N, T, ...), 'success' (N,) bool and
     'lift_max' (N,) the object's highest lift above its start [m]; progress(done, N) after each call."""
@@ -231,7 +232,7 @@ def rollouts_in_batches(run: Callable, key: jax.Array, object_ids: np.ndarray, p
         sl = slice(start, start + batch)
         pad = batch - len(object_ids[sl])
         ids = np.concatenate([object_ids[sl], np.repeat(object_ids[:1], pad)]).astype(np.int32)
-        par = jax.tree.map(lambda x: jnp.concatenate([x[sl], jnp.repeat(x[:1], pad, 0)]), params)
+        par = jax.tree.map(lambda x: jnp.concatenate([x[sl], jnp.repeat(x[:1], pad, 0)]), inputs)
         final, traj = run(jax.random.fold_in(key, start), jnp.asarray(ids), par)
         m = len(object_ids[sl])
         for k in keys:

@@ -21,6 +21,11 @@ class PointData:
     pos: jax.Array
     vel: jax.Array
 
+    @property
+    def qpos(self) -> jax.Array:
+        """(2,) the point's position: its joint positions, as an MJX Data's qpos."""
+        return self.pos
+
 
 def default_config() -> ml_collections.ConfigDict:
     return ml_collections.ConfigDict(dict(horizon=50, dt=0.05, damping=2.0, radius=0.05, hold_steps=10))

@@ -51,6 +51,7 @@ class Transition(NamedTuple):
     success: jax.Array   # (T, B) episode success flag so far
     physics_reset: jax.Array  # (T, B) 1 where a world restarted (non-finite or diverged physics)
     metrics: dict        # name -> (T, B): the env's per-step metrics (reward terms, contacts, ...)
+    qpos: jax.Array      # (T, B, nq) joint positions before the action (demos from a policy re-render them)
 
 
 def shard_worlds(tree, mesh):
@@ -103,7 +104,7 @@ def collect(env, observer: Observer, nets: Networks, params: dict, norm: Normali
         nxt = jax.vmap(env.step)(state, action)
         tr = Transition(pro, vis, action, log_prob(mean, log_std, action), nxt.reward, nxt.done,
                         nxt.metrics["success"], nxt.metrics.get("physics_reset", jnp.zeros_like(nxt.reward)),
-                        nxt.metrics)
+                        nxt.metrics, state.data.qpos)
         return (nxt, vis), tr
 
     def tick(carry, k):

@@ -1,0 +1,82 @@
+"""Demonstrations from a trained policy (a learned expert, e.g. a run of the ``state`` feature):
+its deterministic episodes (the mean action) that meet the env's success criterion, at random
+placements of every object of the run. They are closed-loop demos, one per successful episode.
+
+  python -m interrep_mjx.demos.expert RUN --out demos.npz [--episodes 32 --keep 16]
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from interrep_mjx.demos.dataset import DemoSet, save_demos
+from interrep_mjx.demos.scripted import rollouts_in_batches
+from interrep_mjx.rl.rollout import collect
+from interrep_mjx.runs import hand_scene_digest, physics_of
+
+
+def policy_demos(loaded: dict, episodes: int = 32, keep: int = 16, seed: int = 0, batch: int = 256,
+                 source: str = "", log=print) -> DemoSet:
+    """The successful deterministic episodes of a loaded run (``runs.load_run``; its first seed), at
+    most ``keep`` per object, from ``episodes`` per object; meta records the run (``source``, its
+    directory), its feature and iteration, and the per-object success rates."""
+    env, observer, fns, aux = loaded["env"], loaded["observer"], loaded["fns"], loaded["aux"]
+    runner = jax.tree.map(lambda x: x[0], loaded["runners"])
+    names = list(env.bank.names)
+    ids = np.repeat(np.arange(len(names)), episodes)
+
+    def run(key, object_ids, _):
+        trs, final = collect(env, observer, fns.nets, runner.params, runner.norm, key, object_ids.shape[0],
+                             object_ids, deterministic=True, aux=aux)
+        return final, dict(qpos=trs.qpos, f_pro=trs.pro, action=jnp.clip(trs.action, -1.0, 1.0),
+                           lift=trs.metrics["lift_height"])
+
+    t0 = time.time()
+    progress = lambda done, n: log(f"policy demos: {done}/{n} episodes, {time.time() - t0:.0f} s")
+    out = rollouts_in_batches(jax.jit(run), jax.random.PRNGKey(seed), ids, jnp.zeros(len(ids)),
+                              min(batch, len(ids)), progress=progress)
+    rates = {n: float(out["success"][ids == i].mean()) for i, n in enumerate(names)}
+    chosen = np.concatenate([np.flatnonzero(out["success"] & (ids == i))[:keep] for i in range(len(names))])
+    config = loaded["config"]
+    cfg = env.config
+    meta = dict(hand=cfg.hand, horizon=env.horizon, generator="policy", success_rate=rates,
+                candidates_per_object=episodes, physics=physics_of(cfg), scene=hand_scene_digest(cfg.hand),
+                noise=None, policy=dict(run=source, feature=config["feature"],
+                                        algo=config["algo"], iteration=int(loaded["iteration"])))
+    return DemoSet(names, ids[chosen].astype(np.int32), out["qpos"][chosen], out["f_pro"][chosen],
+                   out["action"][chosen], out["success"][chosen], meta)
+
+
+def main(argv=None) -> None:
+    from interrep_mjx.runs import load_run
+
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("run", help="run directory written by train.py (a grasp task)")
+    p.add_argument("--out", required=True, help="output .npz")
+    p.add_argument("--episodes", type=int, default=32, help="deterministic episodes per object")
+    p.add_argument("--keep", type=int, default=16, help="demos kept per object")
+    p.add_argument("--batch", type=int, default=256, help="worlds per rollout call")
+    p.add_argument("--seed", type=int, default=0)
+    args = p.parse_args(argv)
+    for flag in ("episodes", "keep", "batch"):
+        if getattr(args, flag) < 1:
+            p.error(f"--{flag} must be >= 1")
+    log = lambda m: print(f"[expert] {m}", file=sys.stderr, flush=True)
+    loaded = load_run(args.run, log=log)
+    if not hasattr(loaded["env"], "bank"):
+        p.error(f"{args.run}: a {loaded['config']['task']} run; policy demos need a grasp task")
+    demos = policy_demos(loaded, args.episodes, args.keep, args.seed, args.batch, source=args.run, log=log)
+    path = save_demos(args.out, demos)
+    for name, rate in demos.meta["success_rate"].items():
+        print(f"{name:24s} policy success {100 * rate:5.1f} %")
+    print(f"wrote {len(demos)} demos to {path}")
+
+
+if __name__ == "__main__":
+    main()
