@@ -38,7 +38,7 @@
 #     it. LEARN_RESUME=<an earlier learning.tar.gz in the repo> continues its runs (a chunk of a longer run);
 #     LEARN_MEM (0.9) is the GPU memory share of all runs together (less beside a SYN_BG synthesis)
 #   bash benchmarks/gpu_session.sh synthesis    # batched grasp synthesis (python -m interrep_mjx.demos.synthesize) on
-#     SYN_OBJECTS (default: the embedded set), SYN_CANDIDATES (64) per object x SYN_ROUNDS (4), DART noise SYN_NOISE
+#     SYN_OBJECTS (default: the embedded set; SYN_NAMES: only these), SYN_CANDIDATES (64) per object x SYN_ROUNDS (4), DART noise SYN_NOISE
 #     (0.01,0.05); $OUT/synthesis.npz, synthesis.synthesis.json and synthesis.log. SYN_BG=1 runs it beside the
 #     jobs after it on the same GPU (the script waits for it at the end)
 #   bash benchmarks/gpu_session.sh worlds       # the protocol's pipeline rate by worlds per iteration: train.py
@@ -160,6 +160,7 @@ learning)
 synthesis)
   syn() {
     objs=(); [ -n "${SYN_OBJECTS:-}" ] && objs=(--objects "$SYN_OBJECTS")
+    [ -n "${SYN_NAMES:-}" ] && objs+=(--object-names "$SYN_NAMES")
     XLA_PYTHON_CLIENT_MEM_FRACTION=${SYN_MEM:-0.3} timeout "${T_SYN:-540}" python -m interrep_mjx.demos.synthesize \
        --out "$OUT/synthesis.npz" "${objs[@]}" --candidates "${SYN_CANDIDATES:-64}" --rounds "${SYN_ROUNDS:-4}" \
        --keep "${SYN_KEEP:-8}" --noise "${SYN_NOISE:-0.01,0.05}" 2>&1 | quiet > "$OUT/synthesis.log"
