@@ -16,8 +16,9 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import json
-import logging
 import os
+import sys
+import time
 from pathlib import Path
 from typing import NamedTuple, Sequence
 
@@ -29,7 +30,6 @@ from interrep_mjx.files import atomic_savez
 
 PIPELINE_VERSION = 2
 MESH_SUFFIXES = (".obj", ".stl", ".ply", ".off", ".glb")
-_log = logging.getLogger(__name__)
 
 
 class ObjectError(ValueError):
@@ -44,6 +44,7 @@ def default_config() -> ml_collections.ConfigDict:
         max_hulls=4,             # pieces per object (the env's fixed slot count)
         max_hull_vertices=16,    # vertices per piece (SAT cost grows with faces x edges)
         extent_range=(0.04, 0.16),  # longest bounding-box side after scaling, metres
+        max_faces=20_000,        # larger meshes are refused: CoACD takes ~2 min for 20 K faces on a CPU core
         mass=0.5,                # kg (paper)
         cache_dir="",            # "" -> $INTERREP_MJX_CACHE or ~/.cache/interrep_mjx
     ))
@@ -98,21 +99,54 @@ def _cache_key(mesh: trimesh.Trimesh, cfg: ml_collections.ConfigDict) -> str:
     return h.hexdigest()[:24]
 
 
+def _note(msg: str) -> None:
+    """One line on stderr about the objects being loaded."""
+    print(f"[objects] {msg}", file=sys.stderr, flush=True)
+
+
 def load_mesh(path: str | os.PathLike) -> trimesh.Trimesh:
     """Reads a mesh file into one Trimesh; raises ObjectError naming the file."""
     path = Path(path)
     if not path.is_file():
         raise ObjectError(f"{path}: no such mesh file")
     try:
-        loaded = trimesh.load(path, force="mesh", process=True)
+        loaded = trimesh.load(path, force="mesh", process=False)
     except Exception as e:  # trimesh raises many types on bad files
         raise ObjectError(f"{path}: unreadable mesh ({type(e).__name__}: {e})") from e
     if not isinstance(loaded, trimesh.Trimesh) or len(loaded.faces) == 0:
         raise ObjectError(f"{path}: empty mesh (no triangles)")
+    bad = int((~np.isfinite(loaded.vertices).all(1)).sum())
+    if bad:  # trimesh's processing would drop them silently and leave holes
+        raise ObjectError(f"{path}: {bad} of {len(loaded.vertices)} vertices are NaN or infinite")
+    loaded.process()
     return loaded
 
 
-def _repair(mesh: trimesh.Trimesh, name: str) -> trimesh.Trimesh:
+def _close_small_holes(mesh: trimesh.Trimesh) -> None:
+    """Closes, in place, every hole whose boundary is a loop of 3 or 4 edges (what
+    ``trimesh.repair.fill_holes`` does, without networkx). Larger holes are left to CoACD's remeshing."""
+    once = trimesh.grouping.group_rows(mesh.edges_sorted, require_count=1)
+    after = dict(mesh.edges[once].tolist())  # boundary vertex -> the next one along the boundary
+    if len(after) != len(once):  # a vertex on two holes: not simple loops
+        return
+    new, seen = [], set()
+    for start in after:
+        if start in seen:
+            continue
+        loop = [start]
+        while len(loop) <= 4 and after.get(loop[-1]) not in (start, None):
+            loop.append(after[loop[-1]])
+        seen.update(loop)
+        if after.get(loop[-1]) == start and len(loop) in (3, 4):
+            a, b, c, *d = loop[::-1]  # against the boundary's direction: the winding of the faces around it
+            new += [[a, b, c]] + ([[c, d[0], a]] if d else [])
+    if new:
+        mesh.faces = np.vstack([mesh.faces, new])
+
+
+def _repair(mesh: trimesh.Trimesh, name: str, cfg: ml_collections.ConfigDict) -> trimesh.Trimesh:
+    """Merged vertices, no degenerate triangles, small holes closed, outward normals; raises
+    ObjectError for meshes the pipeline cannot take (empty, non-finite, flat, over cfg.max_faces)."""
     mesh = mesh.copy()
     mesh.merge_vertices()
     mesh.update_faces(mesh.nondegenerate_faces())
@@ -121,20 +155,28 @@ def _repair(mesh: trimesh.Trimesh, name: str) -> trimesh.Trimesh:
         raise ObjectError(f"{name}: empty mesh (only degenerate triangles)")
     if not np.isfinite(mesh.vertices).all():
         raise ObjectError(f"{name}: mesh has non-finite vertices")
-    trimesh.repair.fix_normals(mesh)
+    if mesh.extents.min() < 1e-5:
+        raise ObjectError(f"{name}: degenerate scale (bounding box {np.round(mesh.extents, 6).tolist()} m)")
+    if cfg.decompose and len(mesh.faces) > cfg.max_faces:
+        raise ObjectError(f"{name}: {len(mesh.faces):,} triangles, more than the limit of {cfg.max_faces:,} "
+                          "(max_faces) for convex decomposition; decimate the mesh first "
+                          "(e.g. Blender's Decimate modifier)")
     if not mesh.is_watertight:
-        trimesh.repair.fill_holes(mesh)
-        if not mesh.is_watertight:
-            _log.info("%s: not watertight after repair; CoACD's manifold pre-processing remeshes it", name)
+        _close_small_holes(mesh)
+    if mesh.is_winding_consistent:
+        trimesh.repair.fix_inversion(mesh)  # an inside-out closed mesh; inconsistent ones CoACD remeshes
     return mesh
 
 
 def _scale_to_hand(mesh: trimesh.Trimesh, name: str, extent_range: Sequence[float]) -> float:
+    """The factor that brings the longest side into extent_range (metres); says so where it is not 1."""
     ext = mesh.extents
-    if not np.all(np.isfinite(ext)) or ext.min() < 1e-5:
-        raise ObjectError(f"{name}: degenerate scale (bounding box {np.round(ext, 6).tolist()} m)")
     lo, hi = extent_range
-    return float(np.clip(ext.max(), lo, hi) / ext.max())
+    longest = np.clip(ext.max(), lo, hi)
+    if longest != ext.max():
+        _note(f"{name}: longest side {ext.max():.4g} m is outside {lo}-{hi} m (extent_range): "
+              f"scaled by {longest / ext.max():.4g} to {longest:.4g} m")
+    return float(longest / ext.max())
 
 
 def _reduce_vertices(points: np.ndarray, k: int) -> np.ndarray:
@@ -177,14 +219,23 @@ def process_mesh(mesh: trimesh.Trimesh, name: str, cfg: ml_collections.ConfigDic
                  source: str = "") -> ObjectAsset:
     """Mesh (metres) -> ObjectAsset, cached on disk. Raises ObjectError on bad input."""
     cfg = cfg or default_config()
+    return _process_repaired(_repair(mesh, source or name, cfg), name, cfg, source)
+
+
+def _cache_file(mesh: trimesh.Trimesh, cfg: ml_collections.ConfigDict) -> Path:
+    return _cache_dir(cfg) / f"{_cache_key(mesh, cfg)}.npz"
+
+
+def _process_repaired(mesh: trimesh.Trimesh, name: str, cfg: ml_collections.ConfigDict, source: str) -> ObjectAsset:
+    """process_mesh of a ``_repair``-ed mesh; says how long each object not in the cache took."""
     label = source or name
-    mesh = _repair(mesh, label)
-    key = _cache_key(mesh, cfg)
-    cached = _cache_dir(cfg) / f"{key}.npz"
+    cached = _cache_file(mesh, cfg)
+    scale = _scale_to_hand(mesh, label, cfg.extent_range)
     if cached.is_file():
         return _load_cached(cached, name, source)
-
-    scale = _scale_to_hand(mesh, label, cfg.extent_range)
+    t0 = time.time()
+    remeshed = cfg.decompose and not mesh.is_watertight
+    mesh = mesh.copy()
     mesh.apply_scale(scale)
 
     hulls = []
@@ -209,6 +260,8 @@ def process_mesh(mesh: trimesh.Trimesh, name: str, cfg: ml_collections.ConfigDic
         hull_faces=tuple(np.asarray(h.faces) for h in hulls), mass=float(cfg.mass), com=com,
         inertia=inertia, scale=scale, extent=np.asarray(mesh.extents), source=source)
     _save_cached(cached, asset)
+    _note(f"{label}: {len(hulls)} convex pieces in {time.time() - t0:.1f} s"
+          + (" (not watertight: CoACD remeshed it first)" if remeshed else ""))
     return asset
 
 
@@ -257,20 +310,37 @@ def _embedded_meshes(names: Sequence[str] | None) -> list[tuple[str, trimesh.Tri
     return [(k, m, f"procedural:{k}") for k, m in meshes.items()]
 
 
-def _process(items: list[tuple[str, trimesh.Trimesh, str]], cfg: ml_collections.ConfigDict | None) -> list[ObjectAsset]:
-    return [process_mesh(mesh, name, cfg, source=source) for name, mesh, source in items]
+Meshes = list[tuple[str, trimesh.Trimesh, str]]  # (name, mesh, source) of each object
+
+
+def _checked(items: Meshes, cfg: ml_collections.ConfigDict) -> Meshes:
+    """Every (name, mesh, source) with its mesh ``_repair``-ed: all are checked before any is decomposed."""
+    return [(name, _repair(mesh, source, cfg), source) for name, mesh, source in items]
+
+
+def process_objects(selected: Meshes, cfg: ml_collections.ConfigDict | None = None) -> list[ObjectAsset]:
+    """The objects of ``select_objects``, processed (convex decomposition, cached), with a line per
+    object not in the cache."""
+    cfg = cfg or default_config()
+    todo = sum(not _cache_file(mesh, cfg).is_file() for _, mesh, _ in selected)
+    if todo:
+        _note(f"{todo} of {len(selected)} objects are not in the cache ({_cache_dir(cfg)}): convex decomposition, "
+              "seconds to minutes each")
+    return [_process_repaired(mesh, name, cfg, source) for name, mesh, source in selected]
 
 
 def load_object_dir(path: str | os.PathLike, cfg: ml_collections.ConfigDict | None = None,
                     names: Sequence[str] | None = None) -> list[ObjectAsset]:
     """Processes every mesh file of a folder (sorted by name); ``names`` filters stems."""
-    return _process(_folder_meshes(path, names), cfg)
+    cfg = cfg or default_config()
+    return process_objects(_checked(_folder_meshes(path, names), cfg), cfg)
 
 
 def default_objects(cfg: ml_collections.ConfigDict | None = None,
                     names: Sequence[str] | None = None) -> list[ObjectAsset]:
     """The embedded procedural object set, processed (``names`` selects a subset)."""
-    return _process(_embedded_meshes(names), cfg)
+    cfg = cfg or default_config()
+    return process_objects(_checked(_embedded_meshes(names), cfg), cfg)
 
 
 EMBEDDED = "embedded"
@@ -283,6 +353,21 @@ class MeshShape(NamedTuple):
     extent: np.ndarray
 
 
+def select_objects(spec: str | os.PathLike | None, names: Sequence[str] | None = None,
+                   cfg: ml_collections.ConfigDict | None = None,
+                   closest_to: dict[str, Sequence[float]] | None = None) -> Meshes:
+    """The meshes ``load_objects`` processes, read and checked (ObjectError naming the file) but not
+    yet decomposed: (name, repaired mesh, source) of each."""
+    cfg = cfg or default_config()
+    items = _embedded_meshes(names) if spec is None or str(spec) == EMBEDDED else _folder_meshes(spec, names)
+    selected = _checked(items, cfg)
+    if closest_to:
+        by_name = {item[0]: item for item in selected}
+        shapes = [MeshShape(name, mesh.extents) for name, mesh, _ in selected]
+        selected = [by_name[s.name] for s in closest_shapes(shapes, closest_to)]
+    return selected
+
+
 def load_objects(spec: str | os.PathLike | None, names: Sequence[str] | None = None,
                  cfg: ml_collections.ConfigDict | None = None,
                  closest_to: dict[str, Sequence[float]] | None = None) -> list[ObjectAsset]:
@@ -292,12 +377,7 @@ def load_objects(spec: str | os.PathLike | None, names: Sequence[str] | None = N
     closest_to: {wanted name: proportions (3,)}: only the ``closest_shapes`` pick among them, in
     the wanted order, chosen on the raw meshes so that only the picked ones are processed.
     """
-    items = _embedded_meshes(names) if spec is None or str(spec) == EMBEDDED else _folder_meshes(spec, names)
-    if closest_to:
-        shapes = [MeshShape(name, _repair(mesh, source).extents) for name, mesh, source in items]
-        by_name = {item[0]: item for item in items}
-        items = [by_name[s.name] for s in closest_shapes(shapes, closest_to)]
-    return _process(items, cfg)
+    return process_objects(select_objects(spec, names, cfg, closest_to), cfg)
 
 
 def closest_shapes(objects: Sequence[ObjectAsset | MeshShape], wanted: dict[str, Sequence[float]]) -> list:
