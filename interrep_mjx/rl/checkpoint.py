@@ -11,8 +11,11 @@ run_dir/
 
 from __future__ import annotations
 
+import contextlib
 import json
+import logging
 import os
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -69,8 +72,12 @@ def _unpack(tree: Any, like: Any) -> Any:
 
 
 def save_state(run_dir: Path, step: int, state: Any) -> None:
+    """Checkpoint ``step``; one of that step already there (unreadable, left by a resume that fell back
+    past it) is replaced."""
     import orbax.checkpoint as ocp
     mngr = _manager(run_dir)
+    if step in mngr.all_steps():
+        mngr.delete(step)
     mngr.save(step, args=ocp.args.StandardSave(_pack(state)), force=True)
     mngr.wait_until_finished()
     mngr.close()
@@ -85,22 +92,42 @@ def latest_step(run_dir: Path) -> int | None:
     return step
 
 
-def restore_state(run_dir: Path, like: Any, step: int | None = None) -> tuple[int, Any]:
-    """Restores the latest (or given) checkpoint into the structure of ``like``."""
-    import orbax.checkpoint as ocp
-    mngr = _manager(run_dir)
-    step = mngr.latest_step() if step is None else step
-    if step is None:
-        raise CheckpointMismatch(f"{run_dir}: no checkpoint to resume from")
-    abstract = jax.tree.map(ocp.utils.to_shape_dtype_struct, _pack(like))
+@contextlib.contextmanager
+def _quiet_orbax():
+    """Orbax logs every read error of a damaged checkpoint; restore_state says it in one line instead."""
+    logger = logging.getLogger("absl")
+    level = logger.level
+    logger.setLevel(logging.CRITICAL)
     try:
-        state = mngr.restore(step, args=ocp.args.StandardRestore(abstract))
-    except Exception as e:
-        raise CheckpointMismatch(f"{run_dir}: checkpoint {step} is corrupt or does not match this "
-                                 f"model ({type(e).__name__}: {str(e)[:300]})") from e
+        yield
+    finally:
+        logger.setLevel(level)
+
+
+def restore_state(run_dir: Path, like: Any, step: int | None = None) -> tuple[int, Any]:
+    """Restores the latest (or given) checkpoint into the structure of ``like``. Without a given step,
+    a checkpoint that cannot be restored is reported in one line on stderr and the next older one is
+    tried; CheckpointMismatch when none can."""
+    import orbax.checkpoint as ocp
+    if latest_step(run_dir) is None:
+        raise CheckpointMismatch(f"{run_dir}: no checkpoint to resume from")
+    mngr = _manager(run_dir)
+    try:
+        steps = sorted(mngr.all_steps(), reverse=True) if step is None else [step]
+        abstract = jax.tree.map(ocp.utils.to_shape_dtype_struct, _pack(like))
+        for i, s in enumerate(steps):
+            try:
+                with _quiet_orbax():
+                    return s, _unpack(mngr.restore(s, args=ocp.args.StandardRestore(abstract)), like)
+            except Exception as e:
+                cause = f"{type(e).__name__}: {' '.join(str(e).split())[:300]}"
+                if i + 1 == len(steps):
+                    raise CheckpointMismatch(f"{run_dir}: checkpoint {s} is corrupt or does not match this "
+                                             f"model ({cause})") from e
+                print(f"{run_dir}: checkpoint {s} is corrupt or does not match this model ({cause}); "
+                      f"falling back to checkpoint {steps[i + 1]}", file=sys.stderr, flush=True)
     finally:
         mngr.close()
-    return step, _unpack(state, like)
 
 
 def append_metrics(run_dir: Path, rows: list[dict]) -> None:
