@@ -13,6 +13,7 @@ from interrep_mjx.platform import gpu_expected
 # train.py's --task -> registered env name ({hand} is filled in)
 TASK_ENVS = {"grasp": "{hand}_grasp", "drawer_open": "drawer_open", "point_reach": "point_reach"}
 TASKS_WITHOUT_DEMOS = ("drawer_open", "point_reach")  # trained from scratch (paper Eq. 10)
+RENDER_EVERY = 5  # env steps between two rendered images (paper); a run's horizon is a multiple of it
 
 
 # the env settings that make a run's physics (recorded in its config: a resume keeps them)
@@ -42,11 +43,20 @@ def hand_scene_digest(hand: str) -> str:
     return scene_digest(scene_path(hand_spec(hand)["scene"]))
 
 
+def uses_objects(task: str, hand: str) -> bool:
+    """Whether the task's env takes an object set (--objects, --object-names)."""
+    from interrep_mjx.envs import uses_object_set
+    return uses_object_set(TASK_ENVS[task].format(hand=hand))
+
+
 def check_demo_physics(demo_meta: dict, env_cfg, path) -> None:
-    """SystemExit where a demo file was made under other physics than the run steps (files that did
-    not record it were made under LEGACY_PHYSICS), or in another version of the hand's scene (files
-    that did not record it predate the damped arm): their actions would not replay the same."""
+    """SystemExit where a demo file was made for another hand, under other physics than the run steps
+    (files that did not record it were made under LEGACY_PHYSICS), or in another version of the hand's
+    scene (files that did not record it predate the damped arm): their actions would not replay the same."""
     regenerate = "regenerate them (python -m interrep_mjx.demos.generate) or leave out --demos"
+    if demo_meta.get("hand", env_cfg.hand) != env_cfg.hand:
+        raise SystemExit(f"demos {path} are of the {demo_meta['hand']} hand, this run's is {env_cfg.hand}: "
+                         f"{regenerate}")
     made, now = demo_meta.get("physics", LEGACY_PHYSICS), physics_of(env_cfg)
     if made != now:
         raise SystemExit(f"demos {path} were made under physics {made}, this run steps {now}: {regenerate}")
@@ -54,6 +64,24 @@ def check_demo_physics(demo_meta: dict, env_cfg, path) -> None:
     if demo_meta.get("scene") != scene:
         raise SystemExit(f"demos {path} were made in scene {demo_meta.get('scene', 'of before 2026-12-16')}, "
                          f"this run's {env_cfg.hand} scene is {scene}: {regenerate}")
+
+
+def check_demos(demos, path, env):
+    """A DemoSet read from ``path``, checked against the run's env and re-indexed to its object set:
+    hand, physics and scene (``check_demo_physics``), array shapes, and at least one demo of an object
+    of the set (demos of other objects are dropped). SystemExit naming the file and the cause."""
+    from interrep_mjx.demos.dataset import remap_objects
+    check_demo_physics(demos.meta, env.config, path)
+    want = dict(qpos=env.mj_model.nq, f_pro=env.num_pro, action=env.action_size)
+    for key, size in want.items():
+        if getattr(demos, key).shape[-1] != size:
+            raise SystemExit(f"demos {path}: {key} has {getattr(demos, key).shape[-1]} entries per step, "
+                             f"this run's env {size}")
+    used = sorted({demos.object_names[i] for i in demos.object_id})
+    if not set(used) & set(env.bank.names):
+        raise SystemExit(f"demos {path} are of objects {used}, none of them in this run's set "
+                         f"{list(env.bank.names)}: pass the objects they were made for, or other demos")
+    return remap_objects(demos, list(env.bank.names))
 
 
 def physics_for_resume(saved: dict, physics: dict, overridden: bool) -> dict:
@@ -114,45 +142,73 @@ def env_config(config: dict):
     return cfg
 
 
+def train_config(config: dict):
+    """The trainer's ConfigDict of a run: defaults, the run's algorithm, size, demo use, initial std
+    and ``--set train.*`` overrides."""
+    from interrep_mjx.rl import default_config
+    cfg = default_config()
+    cfg.update(algo=config["algo"], num_envs=config["num_envs"], num_iters=config["iters"],
+               use_demos=not config["no_demos"])
+    if config.get("init_std"):
+        cfg.update(init_std_arm=config["init_std"][0], init_std_hand=config["init_std"][1])
+    return apply_overrides(cfg, config.get("overrides", {}).get("train", {}), "train")
+
+
+def check_config(config: dict) -> None:
+    """SystemExit for a run config that would fail once built: --set entries the configs do not have,
+    a horizon that is not a positive multiple of RENDER_EVERY. Builds nothing."""
+    train_config(config)
+    if config["task"] == "point_reach":
+        if config.get("overrides", {}).get("env"):
+            raise SystemExit("--set env.*: the point_reach task has no env config")
+        horizon = config["horizon"]
+    else:
+        horizon = env_config(config).horizon
+    if horizon is not None and (horizon < 1 or horizon % RENDER_EVERY):
+        raise SystemExit(f"horizon {horizon} must be a positive multiple of {RENDER_EVERY}, the env steps between "
+                         "two rendered images (--horizon, --set env.horizon)")
+
+
 def build(config: dict, run_dir: Path, log=print, mesh=None):
     """Env, observer, train functions, demos, encoder from a run config (mesh: device mesh for
-    data parallelism over worlds, or None)."""
+    data parallelism over worlds, or None). The cheap checks come first: the object meshes, a demo
+    file's hand and physics, then the encoder's weights, before the objects are decomposed (minutes on
+    a cold cache)."""
     import jax
     import jax.numpy as jnp
 
-    from interrep_mjx.assets import load_objects
-    from interrep_mjx.demos.dataset import load_demos, remap_objects, save_demos
+    from interrep_mjx.assets import process_objects, select_objects
+    from interrep_mjx.demos.dataset import load_demos, save_demos
     from interrep_mjx.demos.generate import generate_demos
-    from interrep_mjx.envs import make_env, uses_object_set
+    from interrep_mjx.envs import make_env
     from interrep_mjx.features import uses_vision
     from interrep_mjx.pipeline import build_observer, demo_inputs
-    from interrep_mjx.rl import Observer, default_config, make_train
+    from interrep_mjx.rl import Observer, make_train
     from interrep_mjx.vision import make_encoder
 
-    train_cfg = default_config()
-    train_cfg.update(algo=config["algo"], num_envs=config["num_envs"], num_iters=config["iters"],
-                     use_demos=not config["no_demos"])
-    if config.get("init_std"):
-        train_cfg.update(init_std_arm=config["init_std"][0], init_std_hand=config["init_std"][1])
-    apply_overrides(train_cfg, config.get("overrides", {}).get("train", {}), "train")
+    train_cfg = train_config(config)
     if config["task"] == "point_reach":
         env = make_env("point_reach", config=({"horizon": config["horizon"]} if config["horizon"] else None))
-        observer = Observer(6, 0)
+        observer = Observer(6, 0, RENDER_EVERY)
         train_cfg.update(hidden=(64, 64), use_demos=False)
         return env, observer, make_train(train_cfg, env, observer, mesh=mesh), None, None, None, train_cfg
     env_name = TASK_ENVS[config["task"]].format(hand=config["hand"])
     env_cfg = env_config(config)
-    objects = None
-    if uses_object_set(env_name):
+    selected = None
+    if uses_objects(config["task"], config["hand"]):
         names = config.get("object_names")
         log("objects: " + (config["objects"] or "embedded procedural set") + (f" ({len(names)} named)" if names else ""))
         # the hand's protocol trains on a few objects (Allegro: 4), evaluation on the others
         protocol = config.get("protocol_objects") and not names and env_cfg.train_objects
-        objects = load_objects(config["objects"], names, closest_to=dict(env_cfg.train_objects) if protocol else None)
+        closest_to = dict(env_cfg.train_objects) if protocol else None
+        selected = select_objects(config["objects"], names, closest_to=closest_to)
         if protocol:
-            log(f"objects for the {config['hand']} protocol: {', '.join(o.name for o in objects)}")
-    env = make_env(env_name, objects, env_cfg)
-    log(f"env {env_name}: {env.num_objects} objects, {env.action_size} actions, horizon {env.horizon}")
+            log(f"objects for the {config['hand']} protocol: {', '.join(name for name, _, _ in selected)}")
+    use_demos = train_cfg.algo == "dapg" and train_cfg.use_demos
+    path = Path(config["demos"]) if config["demos"] else run_dir / "demos.npz"
+    demoset = load_demos(path) if use_demos and path.is_file() else None
+    if demoset is not None:
+        check_demo_physics(demoset.meta, env_cfg, path)
     encoder = None
     if uses_vision(config["feature"]):
         dtype = jnp.bfloat16 if gpu_expected() else jnp.float32
@@ -161,16 +217,15 @@ def build(config: dict, run_dir: Path, log=print, mesh=None):
                                attention="cudnn" if gpu_expected() and config["encoder_kind"] == "vit_s16" else None,
                                image_size=config["image_size"])
         log(f"encoder: {encoder.kind} ({encoder.source}), {jnp.dtype(dtype).name}")
-    observer, _ = build_observer(env, config["feature"], encoder)
+    objects = None if selected is None else process_objects(selected)
+    env = make_env(env_name, objects, env_cfg)
+    log(f"env {env_name}: {env.num_objects} objects, {env.action_size} actions, horizon {env.horizon}")
+    observer, _ = build_observer(env, config["feature"], encoder, RENDER_EVERY)
     aux = encoder.variables if encoder is not None else None
     demos = None
-    use_demos = train_cfg.algo == "dapg" and train_cfg.use_demos
     if use_demos:
-        path = Path(config["demos"]) if config["demos"] else run_dir / "demos.npz"
-        if path.is_file():
-            demoset = load_demos(path)
-            check_demo_physics(demoset.meta, env.config, path)
-            demoset = remap_objects(demoset, list(env.bank.names))
+        if demoset is not None:
+            demoset = check_demos(demoset, path, env)
         else:
             log(f"generating demos by scripted grasp search ({config['demo_candidates']} candidates/object)...")
             demoset = generate_demos(env, jax.random.PRNGKey(1234), config["demo_candidates"], keep=4)

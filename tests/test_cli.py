@@ -61,7 +61,7 @@ def test_run_records_its_physics_and_a_resume_must_match():
     assert physics_for_resume(old, run["physics"], overridden=False) == LEGACY_PHYSICS
 
 
-def test_resume_reproduces_the_same_iterations(tmp_path):
+def test_resume_reproduces_the_same_iterations(tmp_path, capsys):
     base = ["--task", "point_reach", "--seeds", "0,1", "--num_envs", "16", "--checkpoint_every", "2"]
     full, part = tmp_path / "full", tmp_path / "part"
     train_cli.main(base + ["--iters", "3", "--out", str(full)])  # chunks of 2: the last one stops at 3
@@ -72,25 +72,46 @@ def test_resume_reproduces_the_same_iterations(tmp_path):
     assert max(int(d.name) for d in (full / "checkpoints").iterdir() if d.name.isdigit()) == 3
     assert (full / "curves.png").is_file() and (full / "config.json").is_file()
     # a different setting cannot resume this run
-    with pytest.raises(CheckpointMismatch, match="num_envs"):
+    with pytest.raises(SystemExit) as refused:
         train_cli.main(["--task", "point_reach", "--seeds", "0,1", "--num_envs", "8", "--iters", "6",
                         "--out", str(full), "--resume"])
+    assert refused.value.code == 1 and "num_envs: checkpoint 16 vs now 8" in capsys.readouterr().err
     # and a fresh run refuses to overwrite it
-    with pytest.raises(SystemExit, match="already holds a run"):
+    with pytest.raises(SystemExit) as refused:
         train_cli.main(base + ["--iters", "4", "--out", str(full)])
+    assert refused.value.code == 1 and "already holds a run" in capsys.readouterr().err
     # evaluation writes the per-object table
     eval_cli.main([str(full), "--episodes", "3"])
     table = json.loads((full / "eval_train_objects.json").read_text())
     assert table["episodes"] == 3 and table["objects"][0]["object"] == "point"
 
 
-def test_corrupt_checkpoint_is_a_clear_error(tmp_path):
-    run = tmp_path / "run"
-    train_cli.main(["--task", "point_reach", "--num_envs", "8", "--iters", "2", "--checkpoint_every", "2",
-                    "--out", str(run)])
-    for f in (run / "checkpoints").rglob("*"):
+def _damage(checkpoint: Path, how) -> None:
+    for f in checkpoint.rglob("*"):
         if f.is_file() and f.stat().st_size > 0 and "metadata" not in f.name:
-            f.write_bytes(b"\0garbage" * 8)
-    with pytest.raises(CheckpointMismatch, match="corrupt or does not match"):
-        train_cli.main(["--task", "point_reach", "--num_envs", "8", "--iters", "4", "--checkpoint_every", "2",
-                        "--out", str(run), "--resume"])
+            f.write_bytes(how(f.read_bytes()))
+
+
+def test_a_broken_checkpoint_falls_back_to_an_intact_one(tmp_path, capsys):
+    """A truncated newest checkpoint: eval and resume say so in one line and use the one before;
+    with every checkpoint broken, one line says so."""
+    run = tmp_path / "run"
+    flags = ["--task", "point_reach", "--num_envs", "8", "--checkpoint_every", "1", "--out", str(run)]
+    train_cli.main(flags + ["--iters", "2"])
+    _damage(run / "checkpoints" / "2", lambda b: b[: len(b) // 2])
+    capsys.readouterr()
+    assert eval_cli.main([str(run), "--episodes", "1"])["iteration"] == 1
+    err = capsys.readouterr().err
+    assert "Traceback" not in err and "ERROR" not in err
+    assert f"{run}: checkpoint 2 is corrupt or does not match this model" in err
+    assert "falling back to checkpoint 1" in err
+    assert train_cli.main(flags + ["--iters", "3", "--resume"]) == 3  # from 1: iterations 2 and 3 again
+    assert [json.loads(line)["iteration"] for line in (run / "metrics.jsonl").read_text().splitlines()] == [1, 2, 3]
+    for step in (1, 2, 3):
+        _damage(run / "checkpoints" / str(step), lambda b: b"\0garbage" * 8)
+    capsys.readouterr()
+    with pytest.raises(SystemExit) as refused:
+        train_cli.main(flags + ["--iters", "4", "--resume"])
+    err = capsys.readouterr().err
+    assert refused.value.code == 1 and "Traceback" not in err
+    assert "checkpoint 1 is corrupt or does not match" in err.strip().splitlines()[-1]

@@ -8,6 +8,7 @@ errors (``ObjectError``, ``DemoFormatError``, ``CheckpointMismatch``, ``Checkpoi
 
 from __future__ import annotations
 
+import argparse
 import contextlib
 import fcntl
 import os
@@ -57,9 +58,25 @@ def run_cli(prog: str, main: Callable[[list[str]], T], argv: list[str] | None = 
         _fail(f"{prog}: error: {e}", 1, debug)
 
 
-def add_debug_flag(parser) -> None:
+def add_debug_flag(parser: argparse.ArgumentParser) -> None:
     """The --debug flag that run_cli reads."""
     parser.add_argument("--debug", action="store_true", help=f"show the traceback of an error (or {DEBUG_ENV}=1)")
+
+
+def check_ranges(parser: argparse.ArgumentParser, args: argparse.Namespace, at_least: dict[str, int],
+                 positive: tuple[str, ...] = (), multiple_of: dict[str, int] | None = None) -> None:
+    """parser.error (exit code 2) for a flag below its minimum (at_least), not > 0 (positive; NaN
+    included) or not a positive multiple (multiple_of); flags that are None are left alone."""
+    given = lambda flags: [(f, getattr(args, f)) for f in flags if getattr(args, f) is not None]
+    for flag, value in given(at_least):
+        if value < at_least[flag]:
+            parser.error(f"--{flag} must be >= {at_least[flag]}, got {value}")
+    for flag, value in given(positive):
+        if not value > 0:
+            parser.error(f"--{flag} must be > 0, got {value}")
+    for flag, value in given(multiple_of or {}):
+        if value < 1 or value % multiple_of[flag]:
+            parser.error(f"--{flag} must be a positive multiple of {multiple_of[flag]}, got {value}")
 
 
 @contextlib.contextmanager

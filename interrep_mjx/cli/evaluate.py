@@ -15,6 +15,7 @@ import json
 from pathlib import Path
 
 from interrep_mjx.assets import EMBEDDED, parse_names
+from interrep_mjx.cli.common import add_debug_flag, run_cli
 from interrep_mjx.platform import enable_compilation_cache
 
 
@@ -28,13 +29,19 @@ def parse_args(argv=None):
     p.add_argument("--seed", type=int, default=100)
     p.add_argument("--gif", default=None, help="also write a GIF of one rollout per object")
     p.add_argument("--name", default=None, help="name of the evaluation (default: the objects folder)")
+    add_debug_flag(p)
     args = p.parse_args(argv)
     if not (Path(args.run) / "config.json").is_file():
         p.error(f"{args.run}: not a run directory (no config.json)")
     if args.objects and args.objects != EMBEDDED and not Path(args.objects).is_dir():
         p.error(f"--objects: no such folder: {args.objects}")
+    if args.object_names and not args.objects:
+        p.error("--object-names: needs --objects (for the run's own objects, the folder it was trained on or "
+                f"'{EMBEDDED}')")
     if args.episodes < 1:
         p.error("--episodes must be >= 1")
+    if args.gif and not Path(args.gif).resolve().parent.is_dir():
+        p.error(f"--gif: no such folder: {Path(args.gif).parent}")
     return args
 
 
@@ -49,15 +56,26 @@ def interval95(values):
 
 
 def main(argv=None) -> dict:
+    """eval.py; returns the result table. A bad input ends in one line on stderr (``run_cli``)."""
+    return run_cli("eval.py", _evaluate, argv)
+
+
+def _evaluate(argv: list[str]) -> dict:
     args = parse_args(argv)
     enable_compilation_cache()
     import jax
     import jax.numpy as jnp
     import numpy as np
 
-    from interrep_mjx.runs import load_run
+    from interrep_mjx.rl import checkpoint as ck
+    from interrep_mjx.runs import load_run, uses_objects
 
     run = Path(args.run)
+    saved = ck.read_config(run)
+    if args.objects and not uses_objects(saved["task"], saved["hand"]):
+        raise SystemExit(f"--objects: the {saved['task']} task of {run} brings its own object")
+    if ck.latest_step(run) is None:
+        raise SystemExit(f"{run}: no checkpoint yet (it is saved at the end of the run's first chunk)")
     overrides = (dict(objects=args.objects, object_names=parse_names(args.object_names), protocol_objects=False)
                  if args.objects else None)
     loaded = load_run(run, overrides, log=lambda m: print(f"[eval] {m}"))

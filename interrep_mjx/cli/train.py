@@ -15,16 +15,19 @@ its last checkpoint and, with the same seed, repeats exactly the same iterations
 from __future__ import annotations
 
 import argparse
+import contextlib
 import signal
 import time
 from pathlib import Path
+from typing import Any, NamedTuple
 
 from interrep_mjx.assets import EMBEDDED, parse_names
+from interrep_mjx.cli.common import add_debug_flag, check_ranges, locked, run_cli, undo_on_failure
 from interrep_mjx.platform import enable_compilation_cache, gpu_expected, init_distributed
 from interrep_mjx.features.registry import FEATURES
 from interrep_mjx.envs.hands import HANDS
-from interrep_mjx.runs import (TASK_ENVS, TASKS_WITHOUT_DEMOS, bc_check, build, init_runners, parse_override,
-                              physics_defaults, physics_for_resume)
+from interrep_mjx.runs import (TASK_ENVS, TASKS_WITHOUT_DEMOS, bc_check, build, check_config, init_runners,
+                              parse_override, physics_defaults, physics_for_resume, uses_objects)
 
 
 # train.py flags that set the run's physics: (flag, env config key)
@@ -81,17 +84,28 @@ def parse_args(argv=None) -> argparse.Namespace:
     p.add_argument("--resume", action="store_true", help="continue from the run directory's last checkpoint")
     p.add_argument("--max_minutes", "--max-minutes", type=float, default=None,
                    help="stop (checkpointed) after the first chunk that ends past this wall time")
+    add_debug_flag(p)
     args = p.parse_args(argv)
-    if args.num_envs < 1:
-        p.error(f"--num_envs must be >= 1, got {args.num_envs}")
-    if args.image_size % 16:
-        p.error(f"--image_size must be a multiple of 16, got {args.image_size}")
+    check_ranges(p, args, dict(num_envs=1, iters=1, checkpoint_every=1, demo_candidates=1, bc_epochs=0, num_processes=1,
+                               devices=1, frame_skip=1, solver_iterations=1, ls_iterations=1),
+                 ("bc_lr", "max_minutes", "timestep"), dict(image_size=16))
     if args.objects and args.objects != EMBEDDED and not Path(args.objects).is_dir():
         p.error(f"--objects: no such folder: {args.objects}")
+    if (args.objects or args.object_names) and not uses_objects(args.task, args.hand):
+        p.error(f"--objects, --object-names: the {args.task} task brings its own object")
     if args.demos and not Path(args.demos).is_file():
         p.error(f"--demos: no such file: {args.demos}")
-    if args.encoder not in ("default", "random") and not Path(args.encoder).exists():
+    no_demos = ("--no-demos" if args.no_demos else f"--algo {args.algo}" if args.algo != "dapg"
+                else f"the {args.task} task learns from scratch" if args.task in TASKS_WITHOUT_DEMOS else None)
+    if args.demos and no_demos:
+        p.error(f"--demos: this run uses no demos ({no_demos})")
+    encoder = Path(args.encoder)
+    if args.encoder not in ("default", "random") and not encoder.exists():
         p.error(f"--encoder: no such checkpoint: {args.encoder}")
+    if encoder.is_file() and encoder.suffix not in (".pth", ".pt"):
+        p.error(f"--encoder {args.encoder}: expected a PyTorch .pth/.pt file or an orbax checkpoint folder")
+    if args.out and Path(args.out).exists() and not Path(args.out).is_dir():
+        p.error(f"--out {args.out}: a file, not a run directory")
     try:
         args.seed_list = [int(s) for s in args.seeds.split(",")] if args.seeds else [args.seed]
     except ValueError:
@@ -100,8 +114,6 @@ def parse_args(argv=None) -> argparse.Namespace:
         p.error(f"--process_id must be in [0, {args.num_processes}), got {args.process_id}")
     if args.iters is None:
         args.iters = 900 if gpu_expected() else 2
-    if args.iters < 1:
-        p.error(f"--iters must be >= 1, got {args.iters}")
     args.overrides = {}
     for item in args.set:
         try:
@@ -115,7 +127,7 @@ def parse_args(argv=None) -> argparse.Namespace:
             args.init_std_pair = [float(v) for v in args.init_std.split(",")]
         except ValueError:
             args.init_std_pair = []
-        if len(args.init_std_pair) != 2 or min(args.init_std_pair) <= 0:
+        if len(args.init_std_pair) != 2 or not all(v > 0 for v in args.init_std_pair):
             p.error(f"--init_std must be two positive numbers ARM,HAND, got {args.init_std!r}")
     if args.task == "point_reach":
         args.feature = "proprio"
@@ -126,8 +138,6 @@ def parse_args(argv=None) -> argparse.Namespace:
         value = getattr(args, flag)
         if value is None:
             continue
-        if value <= 0:
-            p.error(f"--{flag} must be {'> 0' if isinstance(value, float) else '>= 1'}, got {value}")
         if not args.physics:
             p.error(f"--{flag}: the {args.task} task has no MJX solver")
         args.physics[key] = value
@@ -161,35 +171,63 @@ def progress_line(row: dict) -> str:
 
 
 def main(argv=None) -> int:
+    """train.py; returns the iterations done. A bad input ends in one line on stderr (``run_cli``)."""
+    return run_cli("train.py", _train, argv)
+
+
+def _train(argv: list[str]) -> int:
     args = parse_args(argv)
     t_call = time.time()
     enable_compilation_cache()
     if args.coordinator:
         init_distributed(args.coordinator, args.num_processes, args.process_id)
     import jax
-    import jax.numpy as jnp
+
+    primary = jax.process_index() == 0  # writes config, metrics and plots; every process checkpoints
+    log = lambda msg: primary and print(f"[train] {msg}", flush=True)
+    with locked(args.out) if primary else contextlib.nullcontext():
+        with undo_on_failure(args.out) if primary else contextlib.nullcontext():
+            started = _start(args, primary, log)
+        return _train_loop(args, started, primary, log, t_call)
+
+
+class Started(NamedTuple):
+    """What a run's set-up hands the training loop."""
+
+    env: Any
+    fns: Any
+    runners: Any  # (seeds, ...)
+    aux: Any
+    iteration: int  # the last one done (0: none)
+
+
+def _start(args, primary: bool, log) -> Started:
+    """Everything before the first chunk: checks, build, BC or restore. config.json (and a fresh
+    start's metrics) is written last, once all of it succeeded."""
+    import jax
     import numpy as np
-    from jax.experimental.multihost_utils import process_allgather
 
     from interrep_mjx.rl import checkpoint as ck
 
     run_dir = args.out
     config = run_config(args)
-    primary = jax.process_index() == 0  # writes config, metrics and plots; every process checkpoints
+    check_config(config)
+    resume = ck.latest_step(run_dir) is not None
     if args.resume:
+        if not (run_dir / "config.json").is_file():
+            raise SystemExit(f"--resume: {run_dir} holds no run (no config.json); start it without --resume")
         saved = ck.read_config(run_dir)
         overridden = any(getattr(args, flag) is not None for flag, _ in PHYSICS_FLAGS)
         config["physics"] = physics_for_resume(saved, config["physics"], overridden)
         ck.check_resume(saved, config)
-    elif (run_dir / "checkpoints").exists():
+        if not resume:
+            log(f"{run_dir} holds no checkpoint yet: starting from iteration 0")
+    elif resume:
         raise SystemExit(f"{run_dir} already holds a run; pass --resume to continue it or another --out")
-    if primary:
-        ck.write_config(run_dir, config)
-    log = lambda msg: primary and print(f"[train] {msg}", flush=True)
     log(f"device: {jax.devices()[0].device_kind} x {jax.device_count()} in {jax.process_count()} process(es); "
         f"run dir {run_dir}")
     n_dev = args.devices or jax.device_count()
-    if not 1 <= n_dev <= jax.device_count():
+    if n_dev > jax.device_count():
         raise SystemExit(f"--devices {n_dev}: only {jax.device_count()} visible")
     if jax.process_count() > 1 and n_dev != jax.device_count():
         raise SystemExit("--devices: a multi-process run uses every device of every process")
@@ -198,24 +236,41 @@ def main(argv=None) -> int:
         from jax.sharding import Mesh
         mesh = Mesh(np.array(jax.devices()[:n_dev]), ("worlds",))
         log(f"data parallel over {n_dev} devices ({args.num_envs // n_dev} worlds each)")
-    env, observer, fns, demos, aux, encoder, train_cfg = build(config, run_dir, log, mesh)
-    seeds = args.seed_list
-    bc_epochs = 0 if args.resume or demos is None else args.bc_epochs  # a resume restores the BC'd policy
-    runners, bc_loss = init_runners(fns, observer, env, demos, aux, seeds, bc_epochs, args.bc_lr, log)
-    start = 0
-    if args.resume:
+    env, observer, fns, demos, aux, _, _ = build(config, run_dir, log, mesh)
+    bc_epochs = 0 if resume or demos is None else args.bc_epochs  # a resume restores the BC'd policy
+    runners, bc_loss = init_runners(fns, observer, env, demos, aux, args.seed_list, bc_epochs, args.bc_lr, log)
+    start, rows = 0, []
+    if resume:
         start, runners = ck.restore_state(run_dir, runners)
-        if primary:
-            ck.truncate_metrics(run_dir, start)
         log(f"resumed from iteration {start}")
     elif demos is not None and demos.starts is not None:  # iteration 0: the clone, closed loop
-        row = {"iteration": 0, **bc_loss, **bc_check(fns, env, runners, demos, aux, args.num_envs,
-                                                      jax.random.PRNGKey(args.seed_list[0] + 99))}
-        log(f"BC clone, deterministic: success {100 * row['bc/success_demo_starts']:.1f}% from the demo starts, "
-            f"{100 * row['bc/success_random']:.1f}% at random placements")
-        if primary:
-            ck.append_metrics(run_dir, [row])
-    chunk = max(1, min(args.checkpoint_every, args.iters))
+        rows = [{"iteration": 0, **bc_loss, **bc_check(fns, env, runners, demos, aux, args.num_envs,
+                                                        jax.random.PRNGKey(args.seed_list[0] + 99))}]
+        log(f"BC clone, deterministic: success {100 * rows[0]['bc/success_demo_starts']:.1f}% from the demo "
+            f"starts, {100 * rows[0]['bc/success_random']:.1f}% at random placements")
+    if primary:
+        ck.write_config(run_dir, config)
+        if resume:
+            ck.truncate_metrics(run_dir, start)
+        else:  # the metrics of an earlier start that made no checkpoint
+            (run_dir / "metrics.jsonl").unlink(missing_ok=True)
+        if rows:
+            ck.append_metrics(run_dir, rows)
+    return Started(env, fns, runners, aux, start)
+
+
+def _train_loop(args, started: Started, primary: bool, log, t_call: float) -> int:
+    """The RL iterations from started.iteration to --iters in compiled chunks, a checkpoint after each;
+    Ctrl-C stops (checkpointed) at the end of the chunk. Returns the iterations done."""
+    import jax
+    import jax.numpy as jnp
+    import numpy as np
+    from jax.experimental.multihost_utils import process_allgather
+
+    from interrep_mjx.rl import checkpoint as ck
+
+    run_dir, (env, fns, runners, aux, start) = args.out, started
+    chunk = min(args.checkpoint_every, args.iters)
 
     @jax.jit
     def run_chunk(runners, aux, n_active):
@@ -231,7 +286,7 @@ def main(argv=None) -> int:
 
     stop = {"flag": False}
     signal.signal(signal.SIGINT, lambda *_: stop.update(flag=True) or log("interrupt: saving at end of chunk"))
-    steps_per_iter = args.num_envs * env.horizon * len(seeds)
+    steps_per_iter = args.num_envs * env.horizon * len(args.seed_list)
     it, t_start = start, time.time()
     out_of_time = lambda: args.max_minutes is not None and time.time() - t_call > 60 * args.max_minutes
     while it < args.iters and not stop["flag"] and not out_of_time():

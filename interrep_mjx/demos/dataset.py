@@ -25,7 +25,7 @@ DATASET_VERSION = 1
 
 
 class DemoFormatError(ValueError):
-    pass
+    """A file that is not a demo dataset this code reads; the message names the file."""
 
 
 @dataclasses.dataclass
@@ -54,7 +54,12 @@ def save_demos(path: str | os.PathLike, demos: DemoSet) -> Path:
                         meta=json.dumps(demos.meta))
 
 
+ARRAYS = ("object_names", "object_id", "qpos", "f_pro", "action", "success", "meta")
+
+
 def load_demos(path: str | os.PathLike) -> DemoSet:
+    """Reads a demo dataset; DemoFormatError naming the file for a missing, unreadable, other-version
+    or inconsistent one (arrays missing, of other lengths, object ids outside object_names)."""
     path = Path(path)
     if not path.is_file():
         raise DemoFormatError(f"{path}: no such demo file")
@@ -65,8 +70,27 @@ def load_demos(path: str | os.PathLike) -> DemoSet:
         raise DemoFormatError(f"{path}: not a demo dataset ({type(e).__name__}: {e})") from e
     if version != DATASET_VERSION:
         raise DemoFormatError(f"{path}: dataset version {version}, this code reads {DATASET_VERSION}")
-    return DemoSet([str(s) for s in z["object_names"]], z["object_id"], z["qpos"], z["f_pro"], z["action"],
-                   z["success"], json.loads(str(z["meta"])))
+    missing = [k for k in ARRAYS if k not in z.files]
+    if missing:
+        raise DemoFormatError(f"{path}: not a demo dataset (no {', '.join(missing)})")
+    try:
+        meta = json.loads(str(z["meta"]))
+    except json.JSONDecodeError:
+        meta = None
+    if not isinstance(meta, dict):
+        raise DemoFormatError(f"{path}: its meta is not a JSON object")
+    d = DemoSet([str(s) for s in z["object_names"]], z["object_id"], z["qpos"], z["f_pro"], z["action"],
+                z["success"], meta)
+    trajectories = (d.qpos, d.f_pro, d.action)
+    n = d.object_id.shape[0] if d.object_id.ndim == 1 else -1
+    t = d.qpos.shape[1] if d.qpos.ndim == 3 else -1
+    if d.success.shape != (n,) or any(a.ndim != 3 or a.shape[:2] != (n, t) for a in trajectories):
+        shapes = ", ".join(f"{k} {getattr(d, k).shape}" for k in ("object_id", "success", "qpos", "f_pro", "action"))
+        raise DemoFormatError(f"{path}: arrays of inconsistent shapes ({shapes}); expected object_id and "
+                              "success (D,), qpos, f_pro and action (D, T, size)")
+    if len(d) and not (0 <= d.object_id.min() and d.object_id.max() < len(d.object_names)):
+        raise DemoFormatError(f"{path}: object ids outside the {len(d.object_names)} object_names")
+    return d
 
 
 def remap_objects(demos: DemoSet, names: list[str]) -> DemoSet:

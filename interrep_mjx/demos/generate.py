@@ -15,7 +15,6 @@ import time
 from pathlib import Path
 
 import jax
-import jax.numpy as jnp
 import numpy as np
 
 from interrep_mjx.demos.dataset import DemoSet, save_demos
@@ -58,7 +57,7 @@ def main(argv=None) -> None:
 
 def _generate_main(argv: list[str]) -> None:
     from interrep_mjx.assets import ObjectError, load_objects, parse_names
-    from interrep_mjx.cli.common import add_debug_flag
+    from interrep_mjx.cli.common import add_debug_flag, check_ranges
     from interrep_mjx.envs import HANDS, make_env
 
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -73,9 +72,7 @@ def _generate_main(argv: list[str]) -> None:
     p.add_argument("--noise", default=None, help="ARM,HAND: DART action noise std of the rollouts (default none)")
     add_debug_flag(p)
     args = p.parse_args(argv)
-    for flag in ("candidates", "keep", "batch"):
-        if getattr(args, flag) < 1:
-            p.error(f"--{flag} must be >= 1, got {getattr(args, flag)}")
+    check_ranges(p, args, dict(candidates=1, keep=1, batch=1))
     if Path(args.out).is_dir():
         p.error(f"--out {args.out}: a folder, not a .npz file")
     noise = None

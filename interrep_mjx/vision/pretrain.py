@@ -149,6 +149,13 @@ def pretrain(steps: int, batch: int, lr: float, key: jax.Array, enc: ViT, dec: M
 
 
 def main(argv=None) -> None:
+    """python -m interrep_mjx.vision.pretrain; a bad input ends in one line on stderr (``run_cli``)."""
+    from interrep_mjx.cli.common import run_cli
+    run_cli("pretrain", _pretrain_main, argv)
+
+
+def _pretrain_main(argv: list[str]) -> None:
+    from interrep_mjx.cli.common import add_debug_flag, check_ranges
     from interrep_mjx.vision.encoder import default_weights_path, save_encoder
 
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -162,12 +169,18 @@ def main(argv=None) -> None:
     p.add_argument("--tiny", action="store_true", help="depth-2, width-64 ViT (tests, smoke runs)")
     p.add_argument("--bf16", action="store_true", help="bf16 encoder compute (fp32 parameters; GPU)")
     p.add_argument("--max_minutes", type=float, default=None, help="stop early (weights are still saved)")
+    add_debug_flag(p)
     args = p.parse_args(argv)
+    check_ranges(p, args, dict(steps=1, batch=2 if args.images else 1), ("lr", "max_minutes"), dict(image_size=16))
+    if args.images and not Path(args.images).is_dir():
+        p.error(f"--images: no such folder: {args.images}")
+    if Path(args.out).is_file():
+        p.error(f"--out {args.out}: a file; the weights are an orbax checkpoint folder")
+    extra = folder_images(args.images, args.image_size) if args.images else None
     enc = ViT(img_size=args.image_size, dtype=jnp.bfloat16 if args.bf16 else jnp.float32,
               **(dict(dim=64, depth=2, heads=4) if args.tiny else {}))
     dec = MAEDecoder((args.image_size // 16) ** 2, 16 * 16 * 3, **(dict(dim=32, depth=1, heads=2) if args.tiny else {}))
     sample = scene_image_sampler(args.image_size)
-    extra = folder_images(args.images, args.image_size) if args.images else None
     variables, losses = pretrain(args.steps, args.batch, args.lr, jax.random.PRNGKey(args.seed), enc, dec, sample,
                                  extra, log_every=max(1, min(50, args.steps // 10)),
                                  max_seconds=None if args.max_minutes is None else 60 * args.max_minutes)
