@@ -1,8 +1,36 @@
-"""Batched grasp synthesis (demos/synthesis.py): the cross-entropy search on CPU at a small batch."""
+"""Demo sources: batched grasp synthesis (demos/synthesis.py) on CPU at a small batch, and demos
+from a trained policy (demos/expert.py)."""
+
+from pathlib import Path
 
 import numpy as np
 
+import pytest
+
+from interrep_mjx.demos.dataset import DemoFormatError, DemoSet, load_demos, merge_demos, save_demos
 from interrep_mjx.demos.synthesis import SEARCH_SPACE, initial_search, refit, sample, synthesize_demos
+
+
+def _set(names, ids, generator, fill, physics="p"):
+    n = len(ids)
+    return DemoSet(list(names), np.array(ids, np.int32), np.full((n, 3, 4), fill, np.float32),
+                   np.full((n, 3, 2), fill, np.float32), np.full((n, 3, 2), fill, np.float32), np.ones(n, bool),
+                   dict(hand="adroit", horizon=3, physics=physics, scene="s", generator=generator))
+
+
+def test_merged_sets_keep_each_demos_object_and_source(tmp_path):
+    synth = _set(["a", "b"], [0, 1, 1], "cem_grasp_synthesis", 1.0)
+    policy = _set(["b", "c"], [0, 1], "policy", 2.0)
+    merged = merge_demos([synth, policy])
+    assert merged.object_names == ["a", "b", "c"]
+    assert [merged.object_names[i] for i in merged.object_id] == ["a", "b", "b", "b", "c"]
+    assert list(merged.sources()) == ["cem_grasp_synthesis"] * 3 + ["policy"] * 2
+    assert (merged.qpos[3:] == 2.0).all() and merged.meta["sources"] == {"cem_grasp_synthesis": 3, "policy": 2}
+    back = load_demos(save_demos(tmp_path / "m.npz", merged))
+    assert list(back.subset([0, 4]).sources()) == ["cem_grasp_synthesis", "policy"]
+    assert list(load_demos(save_demos(tmp_path / "s.npz", synth)).sources()) == ["cem_grasp_synthesis"] * 3
+    with pytest.raises(DemoFormatError, match="physics"):
+        merge_demos([synth, _set(["a"], [0], "policy", 0.0, physics="other")])
 
 
 def test_refit_moves_the_search_to_the_elite():
@@ -29,3 +57,35 @@ def test_search_improves_its_score_over_rounds(env):
     assert len(demos) == sum(r["demos"] for r in report["objects"].values())
     assert demos.action.shape[1:] == (150, env.action_size) and np.abs(demos.action).max(initial=0) <= 1
     assert demos.meta["generator"] == "cem_grasp_synthesis" and demos.meta["hand"] == "adroit"
+
+
+def test_policy_demos_replay_to_success():
+    """The committed CPU state-feature run (61.5 % deterministic success) as a learned expert on two
+    of its objects: its successful episodes become demos, and each demo's actions, replayed open loop
+    from its start in a fresh world, succeed again (the demo is the episode, not an approximation)."""
+    import jax
+    import jax.numpy as jnp
+
+    from interrep_mjx.demos.expert import policy_demos
+    from interrep_mjx.pipeline import demo_starts
+    from interrep_mjx.runs import load_run
+
+    run = Path(__file__).resolve().parents[1] / "benchmarks/results/learning/cpu_chunk2/default"
+    loaded = load_run(run, dict(objects="embedded", object_names=["sphere_medium", "torus_small"],
+                                protocol_objects=False))
+    demos = policy_demos(loaded, episodes=3, keep=2, source=str(run), log=lambda m: None)
+    env = loaded["env"]
+    assert 1 <= len(demos) <= 4 and demos.meta["generator"] == "policy"
+    assert demos.meta["policy"]["feature"] == "state" and demos.meta["policy"]["iteration"] == 84
+    assert set(demos.meta["success_rate"]) == {"sphere_medium", "torus_small"}
+    assert demos.qpos.shape == (len(demos), env.horizon, env.mj_model.nq)
+    starts = demo_starts(env, demos)
+
+    def replay(key, start, actions):
+        state = env.reset_to(key, *start)
+        final, _ = jax.lax.scan(lambda s, a: (env.step(s, a), None), state, actions)
+        return final.metrics["success"]
+
+    keys = jax.random.split(jax.random.PRNGKey(0), len(demos))
+    success = jax.jit(jax.vmap(replay))(keys, starts, jnp.asarray(demos.action))
+    assert np.asarray(success).all()

@@ -7,6 +7,8 @@ Layout (D demos of T steps; version DATASET_VERSION):
   f_pro        (D, T, P) f32   hand/arm joint positions (the policy's proprioception)
   action       (D, T, A) f32   actions in [-1, 1]
   success      (D,) bool       met the success criterion (generated demos keep only True)
+  source       (D,) str        where each demo came from (its generator: scripted_grasp_search,
+                               cem_grasp_synthesis, policy); optional, default meta["generator"]
   meta         json            hand, env config, generator, per-object success rate
 """
 
@@ -37,13 +39,20 @@ class DemoSet:
     action: np.ndarray
     success: np.ndarray
     meta: dict
+    source: np.ndarray | None = None  # (D,) str; None: every demo is of meta["generator"]
 
     def __len__(self) -> int:
         return int(self.object_id.shape[0])
 
+    def sources(self) -> np.ndarray:
+        """(D,) str: each demo's source."""
+        if self.source is not None:
+            return np.asarray(self.source, str)
+        return np.full(len(self), str(self.meta.get("generator", "unknown")))
+
     def subset(self, idx) -> "DemoSet":
         return DemoSet(self.object_names, self.object_id[idx], self.qpos[idx], self.f_pro[idx],
-                       self.action[idx], self.success[idx], self.meta)
+                       self.action[idx], self.success[idx], self.meta, self.sources()[idx])
 
 
 def save_demos(path: str | os.PathLike, demos: DemoSet) -> Path:
@@ -51,7 +60,7 @@ def save_demos(path: str | os.PathLike, demos: DemoSet) -> Path:
                         object_names=np.array(demos.object_names), object_id=demos.object_id.astype(np.int32),
                         qpos=demos.qpos.astype(np.float32), f_pro=demos.f_pro.astype(np.float32),
                         action=demos.action.astype(np.float32), success=demos.success.astype(bool),
-                        meta=json.dumps(demos.meta))
+                        meta=json.dumps(demos.meta), source=demos.sources())
 
 
 ARRAYS = ("object_names", "object_id", "qpos", "f_pro", "action", "success", "meta")
@@ -80,7 +89,7 @@ def load_demos(path: str | os.PathLike) -> DemoSet:
     if not isinstance(meta, dict):
         raise DemoFormatError(f"{path}: its meta is not a JSON object")
     d = DemoSet([str(s) for s in z["object_names"]], z["object_id"], z["qpos"], z["f_pro"], z["action"],
-                z["success"], meta)
+                z["success"], meta, z["source"] if "source" in z.files else None)
     trajectories = (d.qpos, d.f_pro, d.action)
     n = d.object_id.shape[0] if d.object_id.ndim == 1 else -1
     t = d.qpos.shape[1] if d.qpos.ndim == 3 else -1
@@ -103,3 +112,31 @@ def remap_objects(demos: DemoSet, names: list[str]) -> DemoSet:
     d.object_id = np.array([index[demos.object_names[i]] for i in d.object_id], np.int32)
     d.object_names = list(names)
     return d
+
+
+MERGE_KEYS = ("hand", "horizon", "physics", "scene")  # meta entries every merged set must share
+
+
+def merge_demos(sets: list[DemoSet], names: list[str] | None = None) -> DemoSet:
+    """One DemoSet of several (e.g. synthesised and policy demos): object ids re-indexed to the union
+    of their objects (first appearance order), each demo's source kept; the sets must share hand,
+    horizon, physics and scene (DemoFormatError naming the entry otherwise) and the episode length."""
+    if not sets:
+        raise DemoFormatError("no demo sets to merge")
+    first = sets[0].meta
+    for d in sets[1:]:
+        for k in MERGE_KEYS:
+            if d.meta.get(k) != first.get(k):
+                raise DemoFormatError(f"demo sets differ in {k}: {first.get(k)!r} and {d.meta.get(k)!r}")
+        if d.qpos.shape[1:] != sets[0].qpos.shape[1:]:
+            raise DemoFormatError(f"demo sets differ in episode shape: {sets[0].qpos.shape[1:]} and {d.qpos.shape[1:]}")
+    names = list(names or dict.fromkeys(n for d in sets for n in d.object_names))
+    parts = [remap_objects(d, names) for d in sets if len(d)]
+    if not parts:
+        raise DemoFormatError("every demo set to merge is empty")
+    cat = lambda k: np.concatenate([getattr(d, k) for d in parts])
+    source = np.concatenate([d.sources() for d in parts])
+    meta = {k: first.get(k) for k in MERGE_KEYS}
+    meta.update(generator="merged", sources={str(s): int((source == s).sum()) for s in np.unique(source)},
+                parts=[d.meta for d in sets])
+    return DemoSet(names, cat("object_id"), cat("qpos"), cat("f_pro"), cat("action"), cat("success"), meta, source)

@@ -2,7 +2,9 @@
 its deterministic episodes (the mean action) that meet the env's success criterion, at random
 placements of every object of the run. They are closed-loop demos, one per successful episode.
 
-  python -m interrep_mjx.demos.expert RUN --out demos.npz [--episodes 32 --keep 16]
+  python -m interrep_mjx.demos.expert RUN --out demos.npz [--episodes 32 --keep 16] [--mix other.npz ...]
+
+``--mix`` adds other demo sets (e.g. synthesised ones) to the file; each demo keeps its source.
 """
 
 from __future__ import annotations
@@ -15,7 +17,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from interrep_mjx.demos.dataset import DemoSet, save_demos
+from interrep_mjx.demos.dataset import DemoSet, load_demos, merge_demos, save_demos
 from interrep_mjx.demos.scripted import rollouts_in_batches
 from interrep_mjx.rl.rollout import collect
 from interrep_mjx.runs import hand_scene_digest, physics_of
@@ -63,19 +65,24 @@ def main(argv=None) -> None:
     p.add_argument("--keep", type=int, default=16, help="demos kept per object")
     p.add_argument("--batch", type=int, default=256, help="worlds per rollout call")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--mix", nargs="*", default=[], help="demo files to merge with the policy's demos")
     args = p.parse_args(argv)
     for flag in ("episodes", "keep", "batch"):
         if getattr(args, flag) < 1:
             p.error(f"--{flag} must be >= 1")
     log = lambda m: print(f"[expert] {m}", file=sys.stderr, flush=True)
+    others = [load_demos(f) for f in args.mix]  # a bad file fails before the run is built
     loaded = load_run(args.run, log=log)
     if not hasattr(loaded["env"], "bank"):
         p.error(f"{args.run}: a {loaded['config']['task']} run; policy demos need a grasp task")
     demos = policy_demos(loaded, args.episodes, args.keep, args.seed, args.batch, source=args.run, log=log)
-    path = save_demos(args.out, demos)
     for name, rate in demos.meta["success_rate"].items():
         print(f"{name:24s} policy success {100 * rate:5.1f} %")
-    print(f"wrote {len(demos)} demos to {path}")
+    if others:
+        demos = merge_demos([demos, *others])
+    path = save_demos(args.out, demos)
+    counts = dict(zip(*np.unique(demos.sources(), return_counts=True)))
+    print(f"wrote {len(demos)} demos to {path} ({', '.join(f'{k}: {v}' for k, v in counts.items())})")
 
 
 if __name__ == "__main__":
