@@ -12,6 +12,7 @@ run_dir/
 from __future__ import annotations
 
 import contextlib
+import gc
 import json
 import logging
 import os
@@ -55,10 +56,41 @@ def check_resume(saved: dict, now: dict) -> None:
         raise CheckpointMismatch("cannot resume, the run was made with other settings: " + "; ".join(diff))
 
 
+def _drop_closed_loop_errors() -> None:
+    """Makes sys.unraisablehook drop the "Event loop is closed" errors that the reads of a failed orbax
+    restore still in flight raise when they end after it; every other error goes on. Installed once."""
+    previous = sys.unraisablehook
+    if getattr(previous, "drops_closed_loop", False):
+        return
+
+    def hook(unraisable):
+        if not (isinstance(unraisable.exc_value, RuntimeError) and str(unraisable.exc_value) == "Event loop is closed"):
+            previous(unraisable)
+    hook.drops_closed_loop = True
+    sys.unraisablehook = hook
+
+
+@contextlib.contextmanager
+def _quiet_orbax():
+    """Orbax (through absl and asyncio) logs every read error of a damaged checkpoint; restore_state
+    says it in one line instead."""
+    _drop_closed_loop_errors()
+    loggers = [logging.getLogger(name) for name in ("absl", "asyncio")]
+    levels = [logger.level for logger in loggers]
+    for logger in loggers:
+        logger.setLevel(logging.CRITICAL)
+    try:
+        yield
+    finally:
+        for logger, level in zip(loggers, levels):
+            logger.setLevel(level)
+
+
 def _manager(run_dir: Path):
     import orbax.checkpoint as ocp
-    return ocp.CheckpointManager(Path(run_dir).resolve() / "checkpoints",
-                                 options=ocp.CheckpointManagerOptions(max_to_keep=3, create=True))
+    with _quiet_orbax():  # it reads every step's metadata
+        return ocp.CheckpointManager(Path(run_dir).resolve() / "checkpoints",
+                                     options=ocp.CheckpointManagerOptions(max_to_keep=3, create=True))
 
 
 def _pack(tree: Any) -> Any:
@@ -92,18 +124,6 @@ def latest_step(run_dir: Path) -> int | None:
     return step
 
 
-@contextlib.contextmanager
-def _quiet_orbax():
-    """Orbax logs every read error of a damaged checkpoint; restore_state says it in one line instead."""
-    logger = logging.getLogger("absl")
-    level = logger.level
-    logger.setLevel(logging.CRITICAL)
-    try:
-        yield
-    finally:
-        logger.setLevel(level)
-
-
 def restore_state(run_dir: Path, like: Any, step: int | None = None) -> tuple[int, Any]:
     """Restores the latest (or given) checkpoint into the structure of ``like``. Without a given step,
     a checkpoint that cannot be restored is reported in one line on stderr and the next older one is
@@ -116,16 +136,16 @@ def restore_state(run_dir: Path, like: Any, step: int | None = None) -> tuple[in
         steps = sorted(mngr.all_steps(), reverse=True) if step is None else [step]
         abstract = jax.tree.map(ocp.utils.to_shape_dtype_struct, _pack(like))
         for i, s in enumerate(steps):
-            try:
-                with _quiet_orbax():
+            with _quiet_orbax():
+                try:
                     return s, _unpack(mngr.restore(s, args=ocp.args.StandardRestore(abstract)), like)
-            except Exception as e:
-                cause = f"{type(e).__name__}: {' '.join(str(e).split())[:300]}"
-                if i + 1 == len(steps):
-                    raise CheckpointMismatch(f"{run_dir}: checkpoint {s} is corrupt or does not match this "
-                                             f"model ({cause})") from e
-                print(f"{run_dir}: checkpoint {s} is corrupt or does not match this model ({cause}); "
-                      f"falling back to checkpoint {steps[i + 1]}", file=sys.stderr, flush=True)
+                except Exception as e:
+                    cause = f"{type(e).__name__}: {' '.join(str(e).split())[:300]}"
+                gc.collect()  # the futures of the failed restore, whose errors orbax never read, while its logs are off
+            broken = f"{run_dir}: checkpoint {s} is corrupt or does not match this model ({cause})"
+            if i + 1 == len(steps):
+                raise CheckpointMismatch(broken)
+            print(f"{broken}; falling back to checkpoint {steps[i + 1]}", file=sys.stderr, flush=True)
     finally:
         mngr.close()
 
