@@ -35,7 +35,7 @@ TEST_OBJECTS = ("sphere_medium", "box_small")
 # (benchmarks/results/ci_suite_cold_cpu.log). The README's command passes --no-loadscope-reorder,
 # so pytest-xdist hands files out in this order instead of by test count: the long files start
 # first and the two workers finish close together.
-LONGEST_FIRST = ("test_tasks.py", "test_env.py", "test_examples.py", "test_demos.py", "test_experiments.py")
+LONGEST_FIRST = ("test_tasks.py", "test_demo_sources.py", "test_env.py", "test_examples.py", "test_demos.py", "test_experiments.py")
 
 
 def pytest_collection_modifyitems(items: list) -> None:

@@ -46,6 +46,7 @@ def test_refit_moves_the_search_to_the_elite():
     assert (new.std > 0).all() and ((new.p_align > 0) & (new.p_align < 1)).all()
 
 
+@pytest.mark.timeout(900)  # two MJX rollout compiles: ~3 min on a loaded CPU core
 def test_search_improves_its_score_over_rounds(env):
     """sphere_medium (the scripted grasp's easier object) and box_small (its hardest of the two): the
     rounds' mean score rises on both, and the successes (if any in 150 steps) are demos of the env's shapes."""
@@ -59,6 +60,7 @@ def test_search_improves_its_score_over_rounds(env):
     assert demos.meta["generator"] == "cem_grasp_synthesis" and demos.meta["hand"] == "adroit"
 
 
+@pytest.mark.timeout(900)  # the policy's rollout and the replay compile: ~6 min on a loaded CPU core
 def test_policy_demos_replay_to_success():
     """The committed CPU state-feature run (61.5 % deterministic success) as a learned expert on two
     of its objects: its successful episodes become demos, and each demo's actions, replayed open loop
