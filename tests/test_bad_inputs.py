@@ -174,6 +174,7 @@ DEMO_ARRAYS = dict(version=1, object_names=np.array(["box_small"]), object_id=np
 
 @pytest.mark.parametrize("broken,cause", [
     (dict(action=np.zeros((2, 4, 30))), "arrays of inconsistent shapes"),
+    (dict(source=np.array(["scripted_grasp_search"])), "arrays of inconsistent shapes"),
     (dict(qpos=None), "not a demo dataset (no qpos)"),
     (dict(meta="[1, 2"), "its meta is not a JSON object"),
     (dict(version=7), "dataset version 7, this code reads 1"),

@@ -93,10 +93,12 @@ def load_demos(path: str | os.PathLike) -> DemoSet:
     trajectories = (d.qpos, d.f_pro, d.action)
     n = d.object_id.shape[0] if d.object_id.ndim == 1 else -1
     t = d.qpos.shape[1] if d.qpos.ndim == 3 else -1
-    if d.success.shape != (n,) or any(a.ndim != 3 or a.shape[:2] != (n, t) for a in trajectories):
-        shapes = ", ".join(f"{k} {getattr(d, k).shape}" for k in ("object_id", "success", "qpos", "f_pro", "action"))
-        raise DemoFormatError(f"{path}: arrays of inconsistent shapes ({shapes}); expected object_id and "
-                              "success (D,), qpos, f_pro and action (D, T, size)")
+    if (n < 0 or any(a.shape != (n,) for a in (d.success, d.sources()))
+            or any(a.ndim != 3 or a.shape[:2] != (n, t) for a in trajectories)):
+        shapes = ", ".join(f"{k} {np.shape(getattr(d, k))}"
+                           for k in ("object_id", "success", "source", "qpos", "f_pro", "action"))
+        raise DemoFormatError(f"{path}: arrays of inconsistent shapes ({shapes}); expected object_id, success "
+                              "and source (D,), qpos, f_pro and action (D, T, size)")
     if len(d) and not (0 <= d.object_id.min() and d.object_id.max() < len(d.object_names)):
         raise DemoFormatError(f"{path}: object ids outside the {len(d.object_names)} object_names")
     return d
