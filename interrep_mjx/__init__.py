@@ -1,7 +1,8 @@
 """interrep-mjx: InterRep features and DAPG for dexterous grasping, batched on MJX/JAX.
 
 Importing the package first pins a CPU-only process to one core and sets its XLA CPU
-compile flags (see ``interrep_mjx.platform``); import it before running any jax code.
+compile flags (see ``interrep_mjx.platform``); import it before running any jax code. It also drops
+the "Failed to import warp" lines mujoco-mjx prints when its optional NVIDIA Warp backend is absent.
 
 The stable research API (loaded on first use):
   make_env(name, objects=None, config=None)          single-world env; vmap reset/step
@@ -16,10 +17,12 @@ The stable research API (loaded on first use):
 """
 
 from interrep_mjx.platform import pin_cpu_if_needed as _pin
+from interrep_mjx.platform import quiet_warp_import as _quiet_warp_import
 from interrep_mjx.platform import set_cpu_xla_flags as _set_cpu_xla_flags
 
 _pin()
 _set_cpu_xla_flags()
+_quiet_warp_import()  # mujoco-mjx's "Failed to import warp" lines (its optional Warp backend)
 
 __version__ = "0.1.0"
 

@@ -18,9 +18,12 @@ workers) each get a core of their own.
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import glob
 import hashlib
+import importlib.abc
+import io
 import os
 import re
 import sys
@@ -57,6 +60,55 @@ def pin_cpu_if_needed() -> bool:
         if xb:
             print("interrep_mjx: warning: jax backend started before the CPU pin; vmapped MJX "
                   "may deadlock. Import interrep_mjx before running jax code.", file=sys.stderr)
+    return True
+
+
+# mujoco-mjx (3.3+) prints these two lines on stdout whenever its optional NVIDIA Warp backend is not
+# installed, i.e. in every process that imports MJX here: the Warp backend is not used by this package
+_WARP_MISSING = ("Failed to import warp: No module named", "Failed to import mujoco_warp: No module named")
+
+
+class _QuietWarpImport(importlib.abc.MetaPathFinder):
+    """Finds ``mujoco.mjx.warp`` as usual and runs its import with the two 'Warp not installed' lines
+    dropped; everything else it prints (a Warp that is installed but broken, say) still goes out."""
+
+    def find_spec(self, name, path=None, target=None):
+        if name != "mujoco.mjx.warp":
+            return None
+        for finder in sys.meta_path:
+            if finder is self or not hasattr(finder, "find_spec"):
+                continue
+            spec = finder.find_spec(name, path, target)
+            if spec is not None:
+                break
+        else:
+            return None
+        loader = spec.loader
+        if loader is None or not hasattr(loader, "exec_module"):
+            return spec
+        exec_module = loader.exec_module
+
+        def quiet_exec_module(module):
+            out = io.StringIO()
+            try:
+                with contextlib.redirect_stdout(out):
+                    exec_module(module)
+            finally:
+                kept = [line for line in out.getvalue().splitlines(keepends=True)
+                        if not line.startswith(_WARP_MISSING)]
+                if kept:
+                    sys.stdout.write("".join(kept))
+
+        loader.exec_module = quiet_exec_module
+        return spec
+
+
+def quiet_warp_import() -> bool:
+    """Silences mujoco-mjx's 'Failed to import warp' lines (its optional Warp backend, not used here).
+    Returns False where ``mujoco.mjx.warp`` was already imported (too late) or the filter is in place."""
+    if "mujoco.mjx.warp" in sys.modules or any(isinstance(f, _QuietWarpImport) for f in sys.meta_path):
+        return False
+    sys.meta_path.insert(0, _QuietWarpImport())
     return True
 
 

@@ -1,11 +1,17 @@
 """Process set-up: the CPU pin (each process runs jax on one core, and children of a pinned process,
-pytest-xdist workers, can still take a core of their own), the CPU compile flags and the compile cache's keys."""
+pytest-xdist workers, can still take a core of their own), the CPU compile flags, the compile cache's keys
+and the silenced 'Failed to import warp' lines of mujoco-mjx."""
 
+import contextlib
+import importlib.machinery
+import io
 import os
 import subprocess
 import sys
 
 import pytest
+
+from interrep_mjx import platform
 
 
 def test_child_of_a_pinned_process_takes_the_core_it_is_given():
@@ -30,6 +36,36 @@ def test_cpu_xla_flags_are_set_and_the_users_win():
     assert set(CPU_XLA_FLAGS) <= set(run({"XLA_FLAGS": ""}))
     name = CPU_XLA_FLAGS[0].split("=")[0]
     assert run({"XLA_FLAGS": f"{name}=true"}) == [f"{name}=true"]
+
+
+def test_mjx_warp_lines_are_silenced_and_other_output_is_kept():
+    """mujoco-mjx prints 'Failed to import warp: No module named ...' when its optional Warp backend is
+    missing; after `import interrep_mjx` those lines are gone and MJX imports as before. Anything else the
+    module prints on import still comes out."""
+    code = "import interrep_mjx; import mujoco.mjx.warp as w; print('warp installed:', w.WARP_INSTALLED)"
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
+                         env={**os.environ, "JAX_PLATFORMS": "cpu"})
+    assert "Failed to import" not in run.stdout + run.stderr and "warp installed:" in run.stdout
+
+    class Loader:  # a stand-in for mujoco.mjx.warp's own loader
+        def exec_module(self, module):
+            print("Failed to import warp: No module named 'warp'")
+            print("Failed to import warp: a broken install")
+
+    class Finder:
+        find_spec = staticmethod(lambda *args: importlib.machinery.ModuleSpec("mujoco.mjx.warp", Loader()))
+
+    quiet = platform._QuietWarpImport()
+    saved = sys.meta_path
+    sys.meta_path = [quiet, Finder()]
+    try:
+        spec = quiet.find_spec("mujoco.mjx.warp")
+    finally:
+        sys.meta_path = saved
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out):
+        spec.loader.exec_module(None)
+    assert out.getvalue() == "Failed to import warp: a broken install\n"
 
 
 CACHE_PROGRAMS = """
