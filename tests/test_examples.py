@@ -51,3 +51,23 @@ def test_new_object_folder(tmp_path):
     objects, state = new_object_folder.main(["--folder", str(tmp_path), "--num-slots", "2"])
     assert [o.name for o in objects] == sorted(TEST_OBJECTS)
     assert np.isfinite(np.asarray(state.data.qpos)).all()
+
+
+def test_readme_library_snippet(monkeypatch):
+    """The README's library snippet runs as written, at the tests' sizes (3 worlds, 48 px, the test objects,
+    2 hull slots: the programs the other tests compile) and with a random-init encoder."""
+    import re
+
+    from interrep_mjx import default_objects
+    readme = (EXAMPLES.parent / "README.md").read_text()
+    code = re.search(r"## As a library\s+```python\n(.*?)```", readme, re.S).group(1)
+    for old, new in [("n, size = 16, 224", "n, size = 3, 48"),
+                     ('make_env("adroit_grasp")',
+                      'make_env("adroit_grasp", default_objects(names=TEST_OBJECTS), dict(num_slots=2))')]:
+        assert code.count(old) == 1, f"the README snippet no longer holds {old!r}"
+        code = code.replace(old, new)
+    monkeypatch.setenv("INTERREP_MJX_WEIGHTS", str(EXAMPLES / "no-such-weights"))  # random init, whatever is installed
+    scope = {"default_objects": default_objects, "TEST_OBJECTS": TEST_OBJECTS}
+    exec(compile(code, "README.md", "exec"), scope)
+    assert scope["rgb"].shape == (3, 48, 48, 3) and scope["tokens"].shape == (3, 10, 384)
+    assert scope["f_inter"].shape == (3, 384) and np.isfinite(np.asarray(scope["f_inter"])).all()
