@@ -17,7 +17,7 @@ import eval as eval_cli
 import train as train_cli
 from interrep_mjx.assets import default_config, load_objects
 from interrep_mjx.cli import train as train_module
-from interrep_mjx.demos import generate
+from interrep_mjx.demos import expert, generate, synthesize
 from interrep_mjx.demos.dataset import DemoSet, save_demos
 from interrep_mjx.rl.checkpoint import save_state, write_config
 from interrep_mjx.runs import hand_scene_digest, physics_defaults
@@ -275,6 +275,24 @@ def test_pretrain_refuses_nonsense(argv, causes, tmp_path, capsys):
 ])
 def test_demo_generation_refuses_nonsense(argv, causes, tmp_path, capsys):
     fails(generate.main, argv, 2, *causes, capsys=capsys, folder=tmp_path)
+
+
+@pytest.mark.parametrize("argv,code,causes", [
+    (["--rounds", "0", "--out", "{tmp}/d.npz"], 2, ["--rounds must be >= 1"]),
+    (["--elite", "1.5", "--out", "{tmp}/d.npz"], 2, ["--elite must be in (0, 1]"]),
+    (["--noise", "0.1,-1", "--out", "{tmp}/d.npz"], 2, ["--noise must be two numbers >= 0"]),
+])
+def test_synthesis_refuses_nonsense(argv, code, causes, tmp_path, capsys):
+    fails(synthesize.main, argv, code, *causes, capsys=capsys, folder=tmp_path)
+
+
+@pytest.mark.parametrize("argv,code,causes", [
+    (["{tmp}/none", "--out", "{tmp}/d.npz"], 1, ["no config.json"]),
+    (["{tmp}/none", "--episodes", "0", "--out", "{tmp}/d.npz"], 2, ["--episodes must be >= 1"]),
+    (["{tmp}/none", "--mix", "{tmp}/missing.npz", "--out", "{tmp}/d.npz"], 1, ["no such demo file"]),
+])
+def test_policy_demos_refuse_nonsense(argv, code, causes, tmp_path, capsys):
+    fails(expert.main, argv, code, *causes, capsys=capsys, folder=tmp_path)
 
 
 def test_the_script_prints_one_line_and_debug_the_traceback(tmp_path, capsys):

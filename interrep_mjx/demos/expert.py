@@ -56,6 +56,13 @@ def policy_demos(loaded: dict, episodes: int = 32, keep: int = 16, seed: int = 0
 
 
 def main(argv=None) -> None:
+    """python -m interrep_mjx.demos.expert; a bad input ends in one line on stderr (``run_cli``)."""
+    from interrep_mjx.cli.common import run_cli
+    run_cli("expert", _expert_main, argv)
+
+
+def _expert_main(argv: list[str]) -> None:
+    from interrep_mjx.cli.common import add_debug_flag, check_ranges
     from interrep_mjx.runs import load_run
 
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -66,10 +73,9 @@ def main(argv=None) -> None:
     p.add_argument("--batch", type=int, default=256, help="worlds per rollout call")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--mix", nargs="*", default=[], help="demo files to merge with the policy's demos")
+    add_debug_flag(p)
     args = p.parse_args(argv)
-    for flag in ("episodes", "keep", "batch"):
-        if getattr(args, flag) < 1:
-            p.error(f"--{flag} must be >= 1")
+    check_ranges(p, args, dict(episodes=1, keep=1, batch=1))
     log = lambda m: print(f"[expert] {m}", file=sys.stderr, flush=True)
     others = [load_demos(f) for f in args.mix]  # a bad file fails before the run is built
     loaded = load_run(args.run, log=log)

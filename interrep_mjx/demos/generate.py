@@ -55,24 +55,31 @@ def main(argv=None) -> None:
     run_cli("generate", _generate_main, argv)
 
 
-def _generate_main(argv: list[str]) -> None:
-    from interrep_mjx.assets import ObjectError, load_objects, parse_names
-    from interrep_mjx.cli.common import add_debug_flag, check_ranges
-    from interrep_mjx.envs import HANDS, make_env
+def add_demo_flags(p: argparse.ArgumentParser, keep: int, batch: int) -> None:
+    """The flags every demo generator shares (--out, --hand, --objects, --object-names, --keep,
+    --batch, --seed, --noise, --debug); ``demo_env`` checks them."""
+    from interrep_mjx.cli.common import add_debug_flag
+    from interrep_mjx.envs import HANDS
 
-    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--out", required=True, help="output .npz")
     p.add_argument("--hand", default="adroit", choices=sorted(HANDS))
     p.add_argument("--objects", default=None, help="folder of OBJ/STL meshes (default: embedded set)")
     p.add_argument("--object-names", default=None, help="comma list: only these objects of --objects")
-    p.add_argument("--candidates", type=int, default=16, help="grasp candidates per object")
-    p.add_argument("--keep", type=int, default=8, help="demos kept per object")
-    p.add_argument("--batch", type=int, default=1024)
+    p.add_argument("--keep", type=int, default=keep, help="demos kept per object")
+    p.add_argument("--batch", type=int, default=batch, help="worlds per rollout call")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--noise", default=None, help="ARM,HAND: DART action noise std of the rollouts (default none)")
     add_debug_flag(p)
-    args = p.parse_args(argv)
-    check_ranges(p, args, dict(candidates=1, keep=1, batch=1))
+
+
+def demo_env(p: argparse.ArgumentParser, args: argparse.Namespace, at_least: dict[str, int]):
+    """(grasp env of the flags' hand and objects, noise (arm, hand) or None), after checking the
+    shared flags and ``at_least`` (flag -> minimum); a bad one is a parser error."""
+    from interrep_mjx.assets import ObjectError, load_objects, parse_names
+    from interrep_mjx.cli.common import check_ranges
+    from interrep_mjx.envs import make_env
+
+    check_ranges(p, args, dict(keep=1, batch=1, **at_least))
     if Path(args.out).is_dir():
         p.error(f"--out {args.out}: a folder, not a .npz file")
     noise = None
@@ -87,7 +94,15 @@ def _generate_main(argv: list[str]) -> None:
         objects = load_objects(args.objects, parse_names(args.object_names))
     except ObjectError as e:
         p.error(str(e))
-    env = make_env(f"{args.hand}_grasp", objects)
+    return make_env(f"{args.hand}_grasp", objects), noise
+
+
+def _generate_main(argv: list[str]) -> None:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--candidates", type=int, default=16, help="grasp candidates per object")
+    add_demo_flags(p, keep=8, batch=1024)
+    args = p.parse_args(argv)
+    env, noise = demo_env(p, args, dict(candidates=1))
     demos = generate_demos(env, jax.random.PRNGKey(args.seed), args.candidates, args.keep, args.batch, noise=noise)
     path = save_demos(args.out, demos)
     for name, rate in demos.meta["success_rate"].items():
