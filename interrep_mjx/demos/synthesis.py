@@ -5,8 +5,8 @@ Per object the search keeps a Gaussian over the continuous grasp parameters (pal
 [m] in the hand's yaw frame, hand yaw [rad], finger flexion [rad]) and a Bernoulli over ``align``
 (yaw relative to the object's yaw). Each round samples ``candidates`` grasps per object, rolls all
 of them out at once (candidate j of an object at the j-th of its random placements, the same in
-every round, so that rounds compare; under the DART noise if given),
-scores them, and refits both distributions to the best ``elite`` fraction. The score of a rollout
+every round, so that rounds compare; under the DART noise if given), scores them, and refits both
+distributions to the best ``elite`` fraction. The score of a rollout
 is success (0 or 1) plus half the object's highest lift as a fraction of the target height, so a
 lift that falls off still beats no lift. A last round rolls out each object's final mean grasp
 (``eval_rollouts`` placements): its success rate is the object's synthesis success.
@@ -102,20 +102,20 @@ def synthesize_demos(env, seed: int = 0, candidates: int = 64, rounds: int = 4, 
     key, rng = jax.random.PRNGKey(seed), np.random.default_rng(seed)
     batch = min(batch, o * candidates)  # the eval round pads to it: one program for all rounds
     search = initial_search(o)
-    found = [[] for _ in range(o)]  # per object: (round, rollout arrays) of its successes
+    found = [[] for _ in range(o)]  # per object: its latest successful rollouts (qpos, f_pro, action)
     history = []
 
     def roll(x, align, ids, k):
         out = rollouts_in_batches(run, k, ids, to_params(x, align), batch)
         for i in range(o):
             hit = np.flatnonzero(out["success"] & (ids == i))
-            found[i].extend({k: out[k][j] for k in ("qpos", "f_pro", "action")} for j in hit)
+            found[i].extend({name: out[name][j] for name in ("qpos", "f_pro", "action")} for j in hit)
             del found[i][:-keep]
         return out
 
+    ids = np.repeat(np.arange(o), candidates)
     for r in range(rounds):
         x, align = sample(search, rng, candidates)
-        ids = np.repeat(np.arange(o), candidates)
         out = roll(x, align, ids, key)  # the same placements and noise every round: rounds compare
         score = rollout_score(out["success"], out["lift_max"], height).reshape(o, candidates)
         success = out["success"].reshape(o, candidates)
@@ -126,7 +126,7 @@ def synthesize_demos(env, seed: int = 0, candidates: int = 64, rounds: int = 4, 
             elapsed = time.time() - t0
             log(f"synthesis: round {r + 1}/{rounds}, {o * candidates} rollouts: mean score "
                 f"{score.mean():.3f}, success {100 * success.mean():.1f} %, objects with a demo "
-                f"{sum(bool(f) for f in found)}/{o}; {elapsed:.0f} s, ~{elapsed / (r + 1) * (rounds + 1 - r - 1):.0f} s left")
+                f"{sum(bool(f) for f in found)}/{o}; {elapsed:.0f} s, ~{elapsed / (r + 1) * (rounds - r):.0f} s left")
     # the final mean grasp of each object (align: the likelier choice), at fresh placements
     ids = np.repeat(np.arange(o), eval_rollouts)
     x = np.repeat(search.mean, eval_rollouts, 0)
