@@ -19,7 +19,7 @@ def test_split_is_every_fourth_and_checked(tmp_path):
         table1.split_objects(tmp_path, ["nope"])
 
 
-@pytest.mark.timeout(1200)  # three train.py chunks and an eval: ~8 min on a loaded core with cold compiles
+@pytest.mark.timeout(1200)  # its runs compile cold in CI: over 8 min in a 2-core run of the whole suite
 def test_table1_runs_evaluates_and_resumes(tmp_path, demos):
     meshes = default_object_meshes()
     folder = tmp_path / "objects"
