@@ -18,9 +18,9 @@ import jax.numpy as jnp
 import numpy as np
 
 from interrep_mjx.demos.dataset import DemoSet, load_demos, merge_demos, save_demos
+from interrep_mjx.demos.generate import demo_meta
 from interrep_mjx.demos.scripted import rollouts_in_batches
 from interrep_mjx.rl.rollout import collect
-from interrep_mjx.runs import hand_scene_digest, physics_of
 
 
 def policy_demos(loaded: dict, episodes: int = 32, keep: int = 16, seed: int = 0, batch: int = 256,
@@ -46,11 +46,8 @@ def policy_demos(loaded: dict, episodes: int = 32, keep: int = 16, seed: int = 0
     rates = {n: float(out["success"][ids == i].mean()) for i, n in enumerate(names)}
     chosen = np.concatenate([np.flatnonzero(out["success"] & (ids == i))[:keep] for i in range(len(names))])
     config = loaded["config"]
-    cfg = env.config
-    meta = dict(hand=cfg.hand, horizon=env.horizon, generator="policy", success_rate=rates,
-                candidates_per_object=episodes, physics=physics_of(cfg), scene=hand_scene_digest(cfg.hand),
-                noise=None, policy=dict(run=source, feature=config["feature"],
-                                        algo=config["algo"], iteration=int(loaded["iteration"])))
+    meta = demo_meta(env, "policy", rates, episodes, None, policy=dict(
+        run=source, feature=config["feature"], algo=config["algo"], iteration=int(loaded["iteration"])))
     return DemoSet(names, ids[chosen].astype(np.int32), out["qpos"][chosen], out["f_pro"][chosen],
                    out["action"][chosen], out["success"][chosen], meta)
 

@@ -22,6 +22,16 @@ from interrep_mjx.demos.scripted import default_params, jit_rollout, rollouts_in
 from interrep_mjx.runs import hand_scene_digest, physics_of
 
 
+def demo_meta(env, generator: str, success_rate: dict, candidates: int,
+              noise: tuple[float, float] | None, **extra) -> dict:
+    """The meta of a demo set made in env: hand, horizon, physics and scene (checked when a run loads
+    it), the generator, per-object success rates, candidates per object, DART noise and ``extra``."""
+    return dict(hand=env.config.hand, horizon=env.horizon, generator=generator,
+                candidates_per_object=candidates, success_rate=success_rate, physics=physics_of(env.config),
+                scene=hand_scene_digest(env.config.hand),
+                noise=None if noise is None else dict(arm=float(noise[0]), hand=float(noise[1])), **extra)
+
+
 def generate_demos(env, key: jax.Array, candidates: int = 16, keep: int = 8, batch: int = 1024,
                    steps: int | None = None, verbose: bool = True, noise: tuple[float, float] | None = None
                    ) -> DemoSet:
@@ -41,10 +51,7 @@ def generate_demos(env, key: jax.Array, candidates: int = 16, keep: int = 8, bat
     cat = rollouts_in_batches(run, k_roll, ids, first, min(batch, len(ids)), progress=progress)
     rates = {name: float(cat["success"][ids == i].mean()) for i, name in enumerate(env.bank.names)}
     chosen = np.concatenate([np.flatnonzero(cat["success"] & (ids == i))[:keep] for i in range(n_obj)])
-    meta = dict(hand=env.config.hand, horizon=env.horizon, generator="scripted_grasp_search",
-                candidates_per_object=candidates, success_rate=rates, physics=physics_of(env.config),
-                scene=hand_scene_digest(env.config.hand),
-                noise=None if noise is None else dict(arm=float(noise[0]), hand=float(noise[1])))
+    meta = demo_meta(env, "scripted_grasp_search", rates, candidates, noise)
     return DemoSet(list(env.bank.names), ids[chosen].astype(np.int32), cat["qpos"][chosen],
                    cat["f_pro"][chosen], cat["action"][chosen], cat["success"][chosen], meta)
 

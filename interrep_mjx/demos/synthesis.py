@@ -26,8 +26,8 @@ import jax.numpy as jnp
 import numpy as np
 
 from interrep_mjx.demos.dataset import DemoSet
+from interrep_mjx.demos.generate import demo_meta
 from interrep_mjx.demos.scripted import GraspParams, jit_rollout, rollouts_in_batches
-from interrep_mjx.runs import hand_scene_digest, physics_of
 
 # the continuous parameters searched: name, initial mean, initial std, lower and upper bound
 SEARCH_SPACE = (
@@ -145,15 +145,13 @@ def synthesize_demos(env, seed: int = 0, candidates: int = 64, rounds: int = 4, 
                           candidates_tried=candidates * rounds + eval_rollouts)
                   for i, n in enumerate(names)}
     report = dict(objects=per_object, rounds=rounds, candidates=candidates, elite=elite, eval_rollouts=eval_rollouts,
-                  noise=None if noise is None else dict(arm=float(noise[0]), hand=float(noise[1])),
                   mean_score_by_round=[float(np.mean(h["score"])) for h in history], wall_s=wall)
     chosen = [(i, d) for i in range(o) for d in found[i]]
     nq, steps_t = env.mj_model.nq, steps or env.horizon
     stack = lambda k, shape: (np.stack([d[k] for _, d in chosen]) if chosen else np.zeros((0, steps_t, *shape), np.float32))
-    meta = dict(hand=env.config.hand, horizon=env.horizon, generator="cem_grasp_synthesis",
-                success_rate={n: per_object[n]["success_rate"] for n in names},
-                candidates_per_object=candidates * rounds + eval_rollouts, physics=physics_of(env.config),
-                scene=hand_scene_digest(env.config.hand), noise=report["noise"])
+    meta = demo_meta(env, "cem_grasp_synthesis", {n: per_object[n]["success_rate"] for n in names},
+                     candidates * rounds + eval_rollouts, noise)
+    report["noise"] = meta["noise"]
     demos = DemoSet(names, np.array([i for i, _ in chosen], np.int32), stack("qpos", (nq,)),
                     stack("f_pro", (env.num_pro,)), stack("action", (env.action_size,)),
                     np.ones(len(chosen), bool), meta)
