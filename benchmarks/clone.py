@@ -7,7 +7,8 @@ For every noise level (std of Gaussian noise on the arm and hand actions, in [-1
 * replay: the demos' recorded actions, open loop, from each demo's own start (object, placement, yaw);
 * clone: for every BC setting (lr:epochs, batch 64), a policy cloned on the demos with the given feature,
   then run closed loop from the same starts, its mean action plus the noise.
-Success is the env's criterion. The object set is the demos' objects. One CPU core or one GPU.
+Success is the env's criterion. The object set is the demos' objects, the env's arm action mapping
+the demos' (meta "action_mapping", absolute where not recorded). One CPU core or one GPU.
 """
 
 from __future__ import annotations
@@ -61,7 +62,7 @@ def main(argv=None) -> dict:
     raw = load_demos(args.demos)
     names = sorted({raw.object_names[i] for i in raw.object_id})
     env = make_env("adroit_grasp" if raw.meta.get("hand", "adroit") == "adroit" else "allegro_grasp",
-                   load_objects(None, names))
+                   load_objects(None, names), raw.meta.get("action_mapping"))  # the demos' arm mapping
     demos = remap_objects(raw, list(env.bank.names))
     demos = demos.subset(np.arange(len(demos)))
     demos.qpos, demos.f_pro, demos.action = (x[:, :env.horizon] for x in (demos.qpos, demos.f_pro, demos.action))

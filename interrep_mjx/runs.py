@@ -28,6 +28,13 @@ def physics_of(env_cfg) -> dict:
     return {k: env_cfg[k] for k in PHYSICS_KEYS}
 
 
+def action_mapping_of(env_cfg) -> dict:
+    """How a hand env maps arm actions to targets (recorded in demos: their actions mean it)."""
+    if env_cfg.get("arm_action", "absolute") == "absolute":
+        return dict(arm_action="absolute")
+    return dict(arm_action=env_cfg.arm_action, arm_delta_scale=float(env_cfg.arm_delta_scale))
+
+
 def physics_defaults(task: str, hand: str) -> dict:
     """The task env's default physics settings (PHYSICS_KEYS; {} for envs without an MJX solver)."""
     from interrep_mjx.envs import default_config as default_env_config
@@ -51,7 +58,8 @@ def uses_objects(task: str, hand: str) -> bool:
 
 def check_demo_physics(demo_meta: dict, env_cfg, path) -> None:
     """SystemExit where a demo file was made for another hand, under other physics than the run steps
-    (files that did not record it were made under LEGACY_PHYSICS), or in another version of the hand's
+    (files that did not record it were made under LEGACY_PHYSICS), with another arm action mapping
+    (``action_mapping_of``; absolute where not recorded), or in another version of the hand's
     scene (files that did not record it predate the damped arm): their actions would not replay the same."""
     regenerate = "regenerate them (python -m interrep_mjx.demos.generate) or leave out --demos"
     if demo_meta.get("hand", env_cfg.hand) != env_cfg.hand:
@@ -60,6 +68,9 @@ def check_demo_physics(demo_meta: dict, env_cfg, path) -> None:
     made, now = demo_meta.get("physics", LEGACY_PHYSICS), physics_of(env_cfg)
     if made != now:
         raise SystemExit(f"demos {path} were made under physics {made}, this run steps {now}: {regenerate}")
+    made, now = demo_meta.get("action_mapping", dict(arm_action="absolute")), action_mapping_of(env_cfg)
+    if made != now:
+        raise SystemExit(f"demos {path} have actions of the mapping {made}, this run's env uses {now}: {regenerate}")
     scene = hand_scene_digest(env_cfg.hand)
     if demo_meta.get("scene") != scene:
         raise SystemExit(f"demos {path} were made in scene {demo_meta.get('scene', 'of before 2026-12-16')}, "

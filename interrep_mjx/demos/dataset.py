@@ -116,7 +116,7 @@ def remap_objects(demos: DemoSet, names: list[str]) -> DemoSet:
     return d
 
 
-MERGE_KEYS = ("hand", "horizon", "physics", "scene")  # meta entries every merged set must share
+MERGE_KEYS = ("hand", "horizon", "physics", "action_mapping", "scene")  # meta entries every merged set must share
 
 
 def merge_demos(sets: list[DemoSet], names: list[str] | None = None) -> DemoSet:

@@ -19,16 +19,17 @@ import numpy as np
 
 from interrep_mjx.demos.dataset import DemoSet, save_demos
 from interrep_mjx.demos.scripted import default_params, jit_rollout, rollouts_in_batches, sample_params
-from interrep_mjx.runs import hand_scene_digest, physics_of
+from interrep_mjx.runs import action_mapping_of, hand_scene_digest, physics_of
 
 
 def demo_meta(env, generator: str, success_rate: dict, candidates: int,
               noise: tuple[float, float] | None, **extra) -> dict:
-    """The meta of a demo set made in env: hand, horizon, physics and scene (checked when a run loads
-    it), the generator, per-object success rates, candidates per object, DART noise and ``extra``."""
+    """The meta of a demo set made in env: hand, horizon, physics, action mapping and scene (checked
+    when a run loads it), the generator, per-object success rates, candidates per object, DART noise
+    and ``extra``."""
     return dict(hand=env.config.hand, horizon=env.horizon, generator=generator,
                 candidates_per_object=candidates, success_rate=success_rate, physics=physics_of(env.config),
-                scene=hand_scene_digest(env.config.hand),
+                action_mapping=action_mapping_of(env.config), scene=hand_scene_digest(env.config.hand),
                 noise=None if noise is None else dict(arm=float(noise[0]), hand=float(noise[1])), **extra)
 
 
@@ -64,9 +65,10 @@ def main(argv=None) -> None:
 
 def add_demo_flags(p: argparse.ArgumentParser, keep: int, batch: int) -> None:
     """The flags every demo generator shares (--out, --hand, --objects, --object-names, --keep,
-    --batch, --seed, --noise, --debug); ``demo_env`` checks them."""
+    --batch, --seed, --noise, --arm_action, --arm_delta_scale, --debug); ``demo_env`` checks them."""
     from interrep_mjx.cli.common import add_debug_flag
     from interrep_mjx.envs import HANDS
+    from interrep_mjx.envs.hands import ARM_ACTIONS
 
     p.add_argument("--out", required=True, help="output .npz")
     p.add_argument("--hand", default="adroit", choices=sorted(HANDS))
@@ -76,6 +78,10 @@ def add_demo_flags(p: argparse.ArgumentParser, keep: int, batch: int) -> None:
     p.add_argument("--batch", type=int, default=batch, help="worlds per rollout call")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--noise", default=None, help="ARM,HAND: DART action noise std of the rollouts (default none)")
+    p.add_argument("--arm_action", default="absolute", choices=ARM_ACTIONS,
+                   help="the env's arm action mapping the demos' actions are in (a run using them needs the same)")
+    p.add_argument("--arm_delta_scale", type=float, default=None,
+                   help="with --arm_action delta: target step per unit action, in half ranges (env default)")
     add_debug_flag(p)
 
 
@@ -97,11 +103,16 @@ def demo_env(p: argparse.ArgumentParser, args: argparse.Namespace, at_least: dic
             noise = ()
         if len(noise) != 2 or not all(v >= 0 for v in noise):
             p.error(f"--noise must be two numbers >= 0, ARM,HAND; got {args.noise!r}")
+    mapping = dict(arm_action=args.arm_action)
+    if args.arm_delta_scale is not None:
+        if args.arm_action != "delta" or not args.arm_delta_scale > 0:
+            p.error(f"--arm_delta_scale needs --arm_action delta and a value > 0, got {args.arm_delta_scale}")
+        mapping["arm_delta_scale"] = args.arm_delta_scale
     try:
         objects = load_objects(args.objects, parse_names(args.object_names))
     except ObjectError as e:
         p.error(str(e))
-    return make_env(f"{args.hand}_grasp", objects), noise
+    return make_env(f"{args.hand}_grasp", objects, mapping), noise
 
 
 def _generate_main(argv: list[str]) -> None:

@@ -137,7 +137,8 @@ class ScriptedGrasp:
         return jnp.asarray(self.env.bank.extent)[state.info["object_id"], 2]
 
     def act(self, script: ScriptState, state: State, params: GraspParams) -> tuple[ScriptState, jax.Array]:
-        """(new script state, action (nu,) in [-1, 1]) for the current env state of one world."""
+        """(new script state, absolute action (nu,) in [-1, 1]: mid + action x half range is the
+        actuators' target) for the current env state of one world."""
         env, t, ph = self.env, state.info["step"], self.phases
         obj = state.obs["object_pos"]
         # lift start: palm goes to target - (object - palm), solved once
@@ -170,6 +171,8 @@ def rollout(env: GraspEnv, script: ScriptedGrasp, rng: jax.Array, object_ids: ja
     """Batched scripted rollouts. object_ids (B,), params batched (B, ...). noise (arm, hand): the
     std of Gaussian noise added to the executed arm and hand actions (DART: the trajectory visits
     the states a noisy policy reaches, 'action' stays the script's clean action, its label there).
+    The script's actions are absolute targets; 'action' is in the env's mapping (env.action_toward)
+    and the noise is added to the target (with arm_action "delta" it does not accumulate).
 
     Returns (final State (B, ...), per-step trajectory dict of (T, B, ...) arrays:
     'qpos', 'f_pro', 'state', 'action', 'reward', 'success', 'lift' (the object's height above its start, m))."""
@@ -179,11 +182,13 @@ def rollout(env: GraspEnv, script: ScriptedGrasp, rng: jax.Array, object_ids: ja
     state = jax.vmap(env.reset)(jax.random.split(k_reset, b), object_ids)
     plan = jax.vmap(script.plan)(state, params)
     std = env.per_part(*(noise or (0.0, 0.0)))
+    toward = jax.vmap(env.action_toward)
 
     def body(carry, k):
         st, sc = carry
-        sc, action = jax.vmap(script.act)(sc, st, params)
-        executed = jnp.clip(action + std * jax.random.normal(k, action.shape), -1.0, 1.0)
+        sc, target = jax.vmap(script.act)(sc, st, params)  # absolute actions; in the env's mapping:
+        action = toward(st.data.ctrl, target)
+        executed = toward(st.data.ctrl, target + std * jax.random.normal(k, target.shape))
         nxt = jax.vmap(env.step)(st, executed)
         out = dict(qpos=st.data.qpos, f_pro=st.obs["f_pro"], state=st.obs["state"], action=action,
                    reward=nxt.reward, success=nxt.metrics["success"], lift=nxt.metrics["lift_height"])

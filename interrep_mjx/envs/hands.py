@@ -101,7 +101,14 @@ def hand_config() -> ml_collections.ConfigDict:
         # 0.05 of an arm action moves the palm's target ~3 cm, and a grasp needs ~1 cm
         # (docs/design-choices.md, "Grasp learning")
         init_action_std=(0.01, 0.05),
+        # the arm's action mapping: "absolute" (the paper's: an arm action is its actuator's position
+        # target) or "delta" (each step moves the arm's target by arm_delta_scale x half its range x
+        # the action, clipped to the range; the hand stays absolute). f_pro does not hold the target.
+        arm_action="absolute",
+        arm_delta_scale=0.05,
     ))
+
+ARM_ACTIONS = ("absolute", "delta")
 
 
 class HandObjectEnv(MjxEnv):
@@ -131,6 +138,10 @@ class HandObjectEnv(MjxEnv):
             raise ValueError(f"unknown solver {cfg.solver!r}; have {sorted(SOLVERS)}")
         if cfg.newton_impl not in newton.STEPS:
             raise ValueError(f"unknown newton_impl {cfg.newton_impl!r}; have {sorted(newton.STEPS)}")
+        if cfg.arm_action not in ARM_ACTIONS:
+            raise ValueError(f"unknown arm_action {cfg.arm_action!r}; have {list(ARM_ACTIONS)}")
+        if not cfg.arm_delta_scale > 0:
+            raise ValueError(f"arm_delta_scale must be > 0, got {cfg.arm_delta_scale}")
         if cfg.integrator not in INTEGRATORS:
             raise ValueError(f"unknown integrator {cfg.integrator!r}; have {sorted(INTEGRATORS)}")
         if cfg.object_mass > 0:
@@ -148,6 +159,7 @@ class HandObjectEnv(MjxEnv):
         self.num_arm = hand["num_arm"]  # actions [:num_arm] move the arm, the rest the hand
         lo, hi = mj.actuator_ctrlrange.T
         self._ctrl_mid, self._ctrl_half = jnp.asarray((lo + hi) / 2), jnp.asarray((hi - lo) / 2)
+        self._ctrl_lo, self._ctrl_hi = jnp.asarray(lo), jnp.asarray(hi)
         name = lambda obj, n: mujoco.mj_name2id(mj, obj, n)
         self._site_ids = jnp.array([name(mujoco.mjtObj.mjOBJ_SITE, s) for s in
                                     (*hand["tip_sites"], hand["palm_site"])])
@@ -224,7 +236,7 @@ class HandObjectEnv(MjxEnv):
         cfg = self.config
         info = state.info
         model = self._world_model(info)
-        ctrl = self._ctrl_mid + jnp.clip(action, -1.0, 1.0) * self._ctrl_half
+        ctrl = self.ctrl_from_action(state.data.ctrl, action)
         data = step_physics(model, state.data, ctrl, cfg.frame_skip, newton.STEPS[cfg.newton_impl])
         ok = physics_ok(data, cfg.max_qvel)
         data = jax.lax.cond(ok, lambda d: d, lambda d: self._restart(d, info), data)
@@ -243,6 +255,30 @@ class HandObjectEnv(MjxEnv):
         metrics = self._metrics(data, info, terms, contacts, reset=(~ok).astype(jnp.float32),
                                 n_active=n_active, pairs_over=pairs_over)
         return state.replace(data=data, obs=obs, reward=reward, done=done, metrics=metrics, info=info)
+
+    def ctrl_from_action(self, ctrl: jax.Array, action: jax.Array) -> jax.Array:
+        """The actuator targets (nu,) of an action (nu,) in [-1, 1], given the world's current
+        targets ctrl (nu,): mid + action x half range, and with arm_action "delta" the arm's
+        targets moved from ctrl instead (config.arm_delta_scale x half range x action)."""
+        a = jnp.clip(action, -1.0, 1.0)
+        absolute = self._ctrl_mid + a * self._ctrl_half
+        if self.config.arm_action == "absolute":
+            return absolute
+        n = self.num_arm
+        arm = ctrl[:n] + self.config.arm_delta_scale * self._ctrl_half[:n] * a[:n]
+        return absolute.at[:n].set(jnp.clip(arm, self._ctrl_lo[:n], self._ctrl_hi[:n]))
+
+    def action_toward(self, ctrl: jax.Array, target: jax.Array) -> jax.Array:
+        """The action (nu,) in [-1, 1] whose targets come closest to those of the absolute action
+        ``target`` (nu,) from the current targets ctrl (nu,): ``target`` itself for the absolute
+        mapping; for "delta" the arm's step toward it, clipped (a jump takes several steps)."""
+        target = jnp.clip(target, -1.0, 1.0)
+        if self.config.arm_action == "absolute":
+            return target
+        n = self.num_arm
+        want = self._ctrl_mid[:n] + target[:n] * self._ctrl_half[:n]
+        step = (want - ctrl[:n]) / (self.config.arm_delta_scale * self._ctrl_half[:n])
+        return target.at[:n].set(jnp.clip(step, -1.0, 1.0))
 
     def _restart(self, data: mjx.Data, info: dict) -> mjx.Data:
         """A world whose physics went non-finite or diverged restarts from its episode's start pose."""
