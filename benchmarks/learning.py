@@ -37,6 +37,8 @@ VARIANTS = {
     "value_short": ["--set", "train.vf_epochs=2", "--set", "train.vf_minibatch_size=12800"],  # 16 Adam steps
     "bc_paper": ["--bc_lr", "1e-5", "--bc_epochs", "200"],              # the paper's BC
     "delta_big": ["--set", "train.npg_delta=0.2"],
+    # the arm's delta action mapping, on demos made in it (same objects, seed and search as demos.npz)
+    "arm_delta": ["--set", "env.arm_action=delta", "--demos", "benchmarks/results/learning/demos_delta.npz"],
     "proprio": ["--feature", "proprio"],
     "state": ["--feature", "state"],
     "interrep": ["--feature", "interrep"],
