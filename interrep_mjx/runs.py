@@ -68,7 +68,8 @@ def check_demo_physics(demo_meta: dict, env_cfg, path) -> None:
     made, now = demo_meta.get("physics", LEGACY_PHYSICS), physics_of(env_cfg)
     if made != now:
         raise SystemExit(f"demos {path} were made under physics {made}, this run steps {now}: {regenerate}")
-    made, now = demo_meta.get("action_mapping", dict(arm_action="absolute")), action_mapping_of(env_cfg)
+    from interrep_mjx.demos.dataset import UNRECORDED
+    made, now = demo_meta.get("action_mapping", UNRECORDED["action_mapping"]), action_mapping_of(env_cfg)
     if made != now:
         raise SystemExit(f"demos {path} have actions of the mapping {made}, this run's env uses {now}: {regenerate}")
     scene = hand_scene_digest(env_cfg.hand)

@@ -51,3 +51,16 @@ def test_runs_refuse_demos_of_another_arm_mapping(env, delta_env):
     check_demo_physics(delta_meta, delta_env.config, "delta.npz")
     with pytest.raises(SystemExit, match="mapping"):
         check_demo_physics(delta_meta, env.config, "delta.npz")
+
+
+def test_merge_treats_unrecorded_mappings_as_absolute_and_refuses_mixed_ones():
+    from interrep_mjx.demos.dataset import DemoFormatError, DemoSet, merge_demos
+
+    def demo_set(mapping):
+        meta = dict(hand="adroit", horizon=2, **({} if mapping is None else dict(action_mapping=mapping)))
+        return DemoSet(["a"], np.zeros(1, np.int32), np.zeros((1, 2, 3)), np.zeros((1, 2, 2)), np.zeros((1, 2, 2)),
+                       np.ones(1, bool), meta)
+    absolute, delta = dict(arm_action="absolute"), dict(arm_action="delta", arm_delta_scale=0.05)
+    assert len(merge_demos([demo_set(None), demo_set(absolute)])) == 2
+    with pytest.raises(DemoFormatError, match="action_mapping"):
+        merge_demos([demo_set(None), demo_set(delta)])

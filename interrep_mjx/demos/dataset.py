@@ -117,19 +117,22 @@ def remap_objects(demos: DemoSet, names: list[str]) -> DemoSet:
 
 
 MERGE_KEYS = ("hand", "horizon", "physics", "action_mapping", "scene")  # meta entries every merged set must share
+UNRECORDED = {"action_mapping": {"arm_action": "absolute"}}  # what files that predate an entry mean by it
 
 
 def merge_demos(sets: list[DemoSet], names: list[str] | None = None) -> DemoSet:
     """One DemoSet of several (e.g. synthesised and policy demos): object ids re-indexed to the union
     of their objects (first appearance order), each demo's source kept; the sets must share hand,
-    horizon, physics and scene (DemoFormatError naming the entry otherwise) and the episode length."""
+    horizon, physics, action mapping and scene (DemoFormatError naming the entry otherwise) and the
+    episode length."""
     if not sets:
         raise DemoFormatError("no demo sets to merge")
     first = sets[0].meta
     for d in sets[1:]:
         for k in MERGE_KEYS:
-            if d.meta.get(k) != first.get(k):
-                raise DemoFormatError(f"demo sets differ in {k}: {first.get(k)!r} and {d.meta.get(k)!r}")
+            a, b = (m.get(k, UNRECORDED.get(k)) for m in (first, d.meta))
+            if a != b:
+                raise DemoFormatError(f"demo sets differ in {k}: {a!r} and {b!r}")
         if d.qpos.shape[1:] != sets[0].qpos.shape[1:]:
             raise DemoFormatError(f"demo sets differ in episode shape: {sets[0].qpos.shape[1:]} and {d.qpos.shape[1:]}")
     names = list(names or dict.fromkeys(n for d in sets for n in d.object_names))
