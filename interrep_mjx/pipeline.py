@@ -27,14 +27,14 @@ def build_observer(env, feature: str, encoder: Encoder | None, render_every: int
     (or, for the ``state`` feature, the env's true state)."""
     if is_privileged(feature):
         state_dim = env.observation_size("state")
-        return Observer(env.num_pro, state_dim - env.num_pro, render_every, None, privileged=True), None
+        return Observer(env.pro_size, state_dim - env.pro_size, render_every, None, privileged=True), None
     if not uses_vision(feature):
-        return Observer(env.num_pro, 0, render_every, None), None
+        return Observer(env.pro_size, 0, render_every, None), None
     if encoder is None:
         raise ValueError(f"feature {feature!r} needs an image encoder")
     renderer = Renderer.for_env(env, encoder.image_size, encoder.image_size)
     visual = make_visual_pipeline(feature, renderer, encoder.module.apply, m, n, space)
-    return Observer(env.num_pro, visual_dim(feature, encoder.dim), render_every, visual), renderer
+    return Observer(env.pro_size, visual_dim(feature, encoder.dim), render_every, visual), renderer
 
 
 def demo_inputs(env, observer: Observer, demos: DemoSet, aux, key: jax.Array, batch: int = 256) -> Demos:

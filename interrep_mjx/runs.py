@@ -84,7 +84,7 @@ def check_demos(demos, path, env):
     of the set (demos of other objects are dropped). SystemExit naming the file and the cause."""
     from interrep_mjx.demos.dataset import remap_objects
     check_demo_physics(demos.meta, env.config, path)
-    want = dict(qpos=env.mj_model.nq, f_pro=env.num_pro, action=env.action_size)
+    want = dict(qpos=env.mj_model.nq, f_pro=env.pro_size, action=env.action_size)
     for key, size in want.items():
         if getattr(demos, key).shape[-1] != size:
             raise SystemExit(f"demos {path}: {key} has {getattr(demos, key).shape[-1]} entries per step, "

@@ -42,6 +42,20 @@ def test_delta_actions_step_the_arm_target_and_action_toward_inverts_them(env, d
     assert np.all(lo <= np.asarray(c)) and np.all(np.asarray(c) <= hi)
 
 
+def test_delta_mapping_observes_the_arm_targets(env, delta_env):
+    """Under delta the action moves the arm's targets, so f_pro carries them (in action units)."""
+    n, p = delta_env.num_arm, delta_env.num_pro
+    assert env.pro_size == env.observation_size("f_pro") == p
+    assert delta_env.pro_size == delta_env.observation_size("f_pro") == p + n
+    assert delta_env.observation_size("state") == env.observation_size("state") + n
+    mid, half = np.asarray(delta_env._ctrl_mid), np.asarray(delta_env._ctrl_half)
+    a = np.linspace(-0.9, 0.9, delta_env.action_size)
+    data = delta_env._data0.replace(qpos=delta_env._qpos0, ctrl=jnp.asarray(mid + a * half))
+    f_pro = np.asarray(delta_env._proprio(data))
+    np.testing.assert_allclose(f_pro[:p], np.asarray(delta_env._qpos0)[:p])
+    np.testing.assert_allclose(f_pro[p:], a[:n], rtol=1e-5, atol=1e-6)
+
+
 def test_runs_refuse_demos_of_another_arm_mapping(env, delta_env):
     meta = dict(hand="adroit", physics=physics_of(env.config), scene=hand_scene_digest("adroit"))
     check_demo_physics(meta, env.config, "old.npz")                 # unrecorded: the absolute mapping

@@ -58,7 +58,7 @@ def mesh_folder(folder: Path, **meshes: trimesh.Trimesh) -> Path:
 def demo_file(path: Path, env, hand: str = "adroit", objects=("box_small",), sizes=None, **meta) -> Path:
     """Two 5-step demos of env's sizes (qpos, f_pro, action; ``sizes`` replaces some) for ``hand``, made
     under the default physics in the hand's scene; ``meta`` replaces entries of their meta."""
-    n = {**dict(qpos=env.mj_model.nq, f_pro=env.num_pro, action=env.action_size), **(sizes or {})}
+    n = {**dict(qpos=env.mj_model.nq, f_pro=env.pro_size, action=env.action_size), **(sizes or {})}
     meta = dict(dict(hand=hand, physics=physics_defaults("grasp", hand), scene=hand_scene_digest(hand)), **meta)
     zeros = {k: np.zeros((2, 5, v), np.float32) for k, v in n.items()}
     save_demos(path, DemoSet(list(objects), np.zeros(2, np.int32), success=np.ones(2, bool), meta=meta, **zeros))

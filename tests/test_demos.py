@@ -97,13 +97,13 @@ def test_bc_loss_falls_and_clone_beats_random(env, demos, vstep):
     # policy inputs: joint positions + the object's position (a state stand-in for the visual
     # feature, so that the clone can see where the object is without rendering)
     obj = slice(env.num_pro, env.num_pro + 3)
-    obs = Observer(env.num_pro, 3, visual=lambda data, oid, key, aux: data.qpos[:, obj])
+    obs = Observer(env.pro_size, 3, visual=lambda data, oid, key, aux: data.qpos[:, obj])
     d = demos.subset(np.arange(len(demos)))
     d.f_pro, d.action, d.qpos = d.f_pro[:, :200], d.action[:, :200], d.qpos[:, :200]
     samples = demo_inputs(env, obs, d, None, jax.random.PRNGKey(0))
     cfg = default_config()
     fns = make_train(cfg, env, obs, samples)
-    params = init_params(fns.nets, jax.random.PRNGKey(1), env.num_pro, 3, env.action_size)
+    params = init_params(fns.nets, jax.random.PRNGKey(1), env.pro_size, 3, env.action_size)
     norm = Normalizer.fit(samples.pro, samples.vis)
     cloned, losses = jax.jit(lambda p: behaviour_clone(fns.nets, p, norm, samples, jax.random.PRNGKey(2),
                                                        epochs=60, batch=64, lr=1e-3))(params)

@@ -22,7 +22,7 @@ def state_setup(env, demos):
 def test_state_feature_reads_the_true_state(env, demos, state_setup, vreset):
     observer, renderer, d, samples = state_setup
     assert renderer is None and observer.privileged
-    assert observer.vis_dim == env.observation_size("state") - env.num_pro == samples.vis.shape[1]
+    assert observer.vis_dim == env.observation_size("state") - env.pro_size == samples.vis.shape[1]
     # the demos' starts are their first states: the env's observation there equals the demo sample
     starts = demo_starts(env, d)
     state = jax.jit(jax.vmap(env.reset_to))(jax.random.split(jax.random.PRNGKey(1), len(d)), *starts)

@@ -70,7 +70,7 @@ def test_allegro_scripted_grasp_lifts(allegro_env):
     ids = jnp.array([0, 0, 1, 1], jnp.int32)
     params = jax.tree.map(lambda x: jnp.repeat(x[None], 4, 0), default_params())
     final, traj = jit_rollout(env)(jax.random.PRNGKey(0), ids, params)
-    z = np.asarray(traj["state"][:, :, env.num_pro + 2])
+    z = np.asarray(traj["state"][:, :, env.pro_size + 2])
     assert (z.max(0) > 0.1).sum() >= 2, z.max(0)                 # lifted in at least 2 of 4 worlds
     assert np.asarray(final.metrics["success"]).sum() >= 1       # and held at the target > 10 steps
 

@@ -214,7 +214,7 @@ LIFTED_BY = 120  # env step by which the scripted lift is done (rollouts of >= 3
 
 def object_heights(env: GraspEnv, traj: dict) -> np.ndarray:
     """(T, B) object z [m] of a ``rollout`` trajectory (obs["state"] = f_pro, object position, ...)."""
-    return np.asarray(traj["state"][:, :, env.num_pro + 2])
+    return np.asarray(traj["state"][:, :, env.pro_size + 2])
 
 
 def held_after_lift(env: GraspEnv, traj: dict, steps: int = 200, min_height: float = 0.08) -> np.ndarray:

@@ -153,6 +153,6 @@ def synthesize_demos(env, seed: int = 0, candidates: int = 64, rounds: int = 4, 
                      candidates * rounds + eval_rollouts, noise)
     report["noise"] = meta["noise"]
     demos = DemoSet(names, np.array([i for i, _ in chosen], np.int32), stack("qpos", (nq,)),
-                    stack("f_pro", (env.num_pro,)), stack("action", (env.action_size,)),
+                    stack("f_pro", (env.pro_size,)), stack("action", (env.action_size,)),
                     np.ones(len(chosen), bool), meta)
     return demos, report

@@ -103,7 +103,8 @@ def hand_config() -> ml_collections.ConfigDict:
         init_action_std=(0.01, 0.05),
         # the arm's action mapping: "absolute" (the paper's: an arm action is its actuator's position
         # target) or "delta" (each step moves the arm's target by arm_delta_scale x half its range x
-        # the action, clipped to the range; the hand stays absolute). f_pro does not hold the target.
+        # the action, clipped to the range; the hand stays absolute). Under "delta" f_pro also holds
+        # the arm's current targets: the action moves them, so the policy must see them.
         arm_action="absolute",
         arm_delta_scale=0.05,
     ))
@@ -116,7 +117,8 @@ class HandObjectEnv(MjxEnv):
 
     Observations (``state.obs``), P = the hand's joint count (30 Adroit, 22 Allegro),
     K = fingertips + palm (6 Adroit, 5 Allegro), C = hand parts:
-      f_pro (P,) hand/arm joint positions, rad / m.
+      f_pro (P,) hand/arm joint positions, rad / m; with arm_action "delta" (P + num_arm,): then the
+        arm's actuator targets follow, in action units ((ctrl - mid) / half range, in [-1, 1]).
       object_pos (3,), object_quat (4,), target_pos (3,) world frame, m.
       fingertips (K, 3) fingertip and palm sites, world frame, m.
       contacts (C,) 1.0 where a part (fingers, palm) touches the object.
@@ -157,6 +159,7 @@ class HandObjectEnv(MjxEnv):
         self.action_size = mj.nu
         self.num_pro = hand["num_pro"]
         self.num_arm = hand["num_arm"]  # actions [:num_arm] move the arm, the rest the hand
+        self.pro_size = self.num_pro + (self.num_arm if cfg.arm_action == "delta" else 0)  # len(f_pro)
         lo, hi = mj.actuator_ctrlrange.T
         self._ctrl_mid, self._ctrl_half = jnp.asarray((lo + hi) / 2), jnp.asarray((hi - lo) / 2)
         self._ctrl_lo, self._ctrl_hi = jnp.asarray(lo), jnp.asarray(hi)
@@ -333,7 +336,7 @@ class HandObjectEnv(MjxEnv):
 
     def _observe(self, data: mjx.Data, info: dict, contacts: jax.Array) -> dict:
         pos, quat = self._object_pose(data)
-        obs = dict(f_pro=data.qpos[: self.num_pro], object_pos=pos, object_quat=quat,
+        obs = dict(f_pro=self._proprio(data), object_pos=pos, object_quat=quat,
                    target_pos=info["target_pos"], fingertips=data.site_xpos[self._site_ids],
                    contacts=contacts)
         extra = self._task_obs(data, info)
@@ -342,6 +345,14 @@ class HandObjectEnv(MjxEnv):
                                         *[jnp.ravel(v) for v in extra.values()]])
         obs.update(extra)
         return jax.tree.map(jnp.nan_to_num, obs)
+
+    def _proprio(self, data: mjx.Data) -> jax.Array:
+        """f_pro (pro_size,): the joint positions, and under the delta arm mapping the arm's targets."""
+        joints = data.qpos[: self.num_pro]
+        if self.config.arm_action == "absolute":
+            return joints
+        n = self.num_arm
+        return jnp.concatenate([joints, (data.ctrl[:n] - self._ctrl_mid[:n]) / self._ctrl_half[:n]])
 
     def _reward_reach(self, data: mjx.Data, info: dict, obs: dict) -> jax.Array:
         """-sum over fingertips and palm of the clipped distance to the object's surface [m, <= 0]."""
