@@ -36,8 +36,8 @@ VARIANTS = {
     "clip02": ["--set", "env.dist_clip=0.2"],                           # the flat reach term of before
     "value_short": ["--set", "train.vf_epochs=2", "--set", "train.vf_minibatch_size=12800"],  # 16 Adam steps
     "bc_paper": ["--bc_lr", "1e-5", "--bc_epochs", "200"],              # the paper's BC
-    "delta_big": ["--set", "train.npg_delta=0.2"],                      # NPG's KL step x4 (mean step x2)
-    "delta_1": ["--set", "train.npg_delta=1.0"],                        # x20 (mean step x4.5)
+    "delta_paper": ["--set", "train.npg_delta=0.05"],                   # mjrl's / the paper's NPG KL step
+    "delta_big": ["--set", "train.npg_delta=0.2"],                      # x4 of the paper's (the default: x20)
     # the arm's delta action mapping, on demos made in it (same objects, seed and search as demos.npz)
     "arm_delta": ["--set", "env.arm_action=delta", "--demos", "benchmarks/results/learning/demos_delta.npz"],
     "proprio": ["--feature", "proprio"],

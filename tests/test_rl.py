@@ -88,8 +88,9 @@ def test_training_improves_return(point, algo):
         # a natural-gradient step moves the policy by about the normalised KL delta (the
         # quadratic model is exact only for small steps: the first, largest steps overshoot)
         kl = np.asarray(m["kl"])
-        np.testing.assert_allclose(np.median(kl), cfg.npg_delta, rtol=0.2)
-        assert (np.abs(kl[5:] / cfg.npg_delta - 1) < 0.5).mean() > 0.9, kl
+        assert fns.npg_delta == 0.05  # the point env has no default of its own: the paper's step
+        np.testing.assert_allclose(np.median(kl), fns.npg_delta, rtol=0.2)
+        assert (np.abs(kl[5:] / fns.npg_delta - 1) < 0.5).mean() > 0.9, kl
 
 
 @pytest.mark.parametrize("algo", ["dapg", "ppo"])
@@ -168,6 +169,25 @@ def test_initial_log_std_splits_arm_and_hand(point):
     np.testing.assert_allclose(np.exp(np.asarray(initial_log_std(Arm(), cfg)))[:3], [0.5, 0.5, 0.1], rtol=1e-6)
     cfg.update(use_demos=False)                     # from scratch (no clone): std 1 where not set
     np.testing.assert_allclose(np.exp(np.asarray(initial_log_std(Arm(), cfg)))[:3], [0.5, 0.5, 1.0], rtol=1e-6)
+
+
+def test_npg_step_size_follows_the_starting_std():
+    from interrep_mjx.rl.train import NPG_DELTA_PAPER, npg_step_size
+
+    class Arm(MjxEnv):
+        action_size, num_arm = 5, 2
+        config = {"init_action_std": (0.03, 0.1), "npg_delta": 0.8}
+
+    cfg = default_config()
+    assert npg_step_size(Arm(), cfg) == 0.8                      # cloned, at the env's std: the env's step
+    assert npg_step_size(point_env := make_env("point_reach"), cfg) == NPG_DELTA_PAPER  # no env default
+    cfg.update(init_std_arm=1.0, init_std_hand=1.0)             # another starting std: the paper's step
+    assert npg_step_size(Arm(), cfg) == NPG_DELTA_PAPER
+    cfg.update(npg_delta=0.3)                                   # a config value wins
+    assert npg_step_size(Arm(), cfg) == npg_step_size(point_env, cfg) == 0.3
+    cfg = default_config()
+    cfg.update(use_demos=False)                                 # from scratch: std 1, the paper's step
+    assert npg_step_size(Arm(), cfg) == NPG_DELTA_PAPER
 
 
 def test_explained_variance():

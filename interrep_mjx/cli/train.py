@@ -237,6 +237,8 @@ def _start(args, primary: bool, log) -> Started:
         mesh = Mesh(np.array(jax.devices()[:n_dev]), ("worlds",))
         log(f"data parallel over {n_dev} devices ({args.num_envs // n_dev} worlds each)")
     env, observer, fns, demos, aux, _, _ = build(config, run_dir, log, mesh)
+    if config["algo"] == "dapg":
+        log(f"NPG KL step {fns.npg_delta:g} (train.npg_delta; rl.train.npg_step_size)")
     bc_epochs = 0 if resume or demos is None else args.bc_epochs  # a resume restores the BC'd policy
     runners, bc_loss = init_runners(fns, observer, env, demos, aux, args.seed_list, bc_epochs, args.bc_lr, log)
     start, rows = 0, []

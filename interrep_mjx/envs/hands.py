@@ -101,6 +101,10 @@ def hand_config() -> ml_collections.ConfigDict:
         # 0.05 of an arm action moves the palm's target ~3 cm, and a grasp needs ~1 cm
         # (docs/design-choices.md, "Grasp learning")
         init_action_std=(0.01, 0.05),
+        # DAPG's NPG KL step for a policy that starts at init_action_std (rl.train.npg_step_size): at
+        # that std the paper's 0.05 moves the arm's mean ~6e-4 per update; 1.0 learns faster (A/B in
+        # docs/results.md)
+        npg_delta=1.0,
         # the arm's action mapping: "absolute" (the paper's: an arm action is its actuator's position
         # target) or "delta" (each step moves the arm's target by arm_delta_scale x half its range x
         # the action, clipped to the range; the hand stays absolute). Under "delta" f_pro also holds

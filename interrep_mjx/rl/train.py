@@ -56,7 +56,8 @@ def default_config() -> ml_collections.ConfigDict:
         lambda1=0.95,
         demo_term="mean",    # "mean": w * mean over the demos beside the RL mean; "pooled": both sets in one
                              # mean, per demo sample w * max(A) (the paper's Eq. 7 read literally)
-        npg_delta=0.05,
+        npg_delta=-1.0,      # NPG's KL step; < 0: the env's default at its std after BC, else 0.05 (mjrl,
+                             # the paper); see npg_step_size
         cg_iters=10,
         cg_damping=1e-4,
         vf_lr=1e-3,
@@ -107,6 +108,7 @@ class TrainFns:
     evaluate: Callable
     nets: Networks
     log_std0: jax.Array  # (A,) the policy's initial log-std (initial_log_std)
+    npg_delta: float     # NPG's KL step (npg_step_size)
 
 
 def _select(ok, new, old):
@@ -147,6 +149,19 @@ def initial_log_std(env, config: ml_collections.ConfigDict) -> jax.Array:
     return jnp.log(env.per_part(arm, hand))
 
 
+NPG_DELTA_PAPER = 0.05  # mjrl's and the paper's KL step (policies that start at std 1)
+
+
+def npg_step_size(env, config: ml_collections.ConfigDict) -> float:
+    """NPG's KL step: config.npg_delta if > 0; else, for a policy cloned from demos that starts at the
+    env's own std (``initial_log_std``'s default), the env's ``config.npg_delta`` (a KL of the same size
+    is a far smaller move of the mean at a tight std), otherwise NPG_DELTA_PAPER."""
+    if config.npg_delta > 0:
+        return float(config.npg_delta)
+    at_env_std = config.algo == "dapg" and config.use_demos and config.init_std_arm <= 0 and config.init_std_hand <= 0
+    return float(getattr(env, "config", {}).get("npg_delta", NPG_DELTA_PAPER)) if at_env_std else NPG_DELTA_PAPER
+
+
 def _finite(tree) -> jax.Array:
     return jnp.all(jnp.stack([jnp.isfinite(x).all() for x in jax.tree.leaves(tree)]))
 
@@ -171,6 +186,7 @@ def make_train(config: ml_collections.ConfigDict, env, observer: Observer, demos
     n = cfg.num_envs
     num_arm = env.num_arm
     log_std0 = initial_log_std(env, cfg)
+    npg_delta = npg_step_size(env, cfg)
 
     def init(key, params=None, norm=None, aux=None) -> RunnerState:
         k_init, key = jax.random.split(key)
@@ -248,7 +264,7 @@ def make_train(config: ml_collections.ConfigDict, env, observer: Observer, demos
 
         g = jax.grad(surrogate)(theta0)
         step, info = npg_step(g, fisher_vector_product(mean_kl, theta0, cfg.cg_damping),
-                              cfg.npg_delta, cfg.cg_iters)
+                              npg_delta, cfg.cg_iters)
         theta1 = theta0 + step
         kl = mean_kl(theta1)
         v_new, opt_state, vf_loss = _fit_value(params, runner.opt_state, feat_f, t_f, ret_f, k_vf)
@@ -321,4 +337,4 @@ def make_train(config: ml_collections.ConfigDict, env, observer: Observer, demos
                          deterministic=True, aux=aux, starts=starts)
         return trs.success[-1], trs.reward.sum(0)
 
-    return TrainFns(init, update, train, evaluate, nets, log_std0)
+    return TrainFns(init, update, train, evaluate, nets, log_std0, npg_delta)
