@@ -137,13 +137,17 @@ def std_metrics(log_std: jax.Array, num_arm: int) -> dict:
     return out
 
 
+def _cloned(config: ml_collections.ConfigDict) -> bool:
+    """Whether training starts from a policy cloned from demos (DAPG with demos)."""
+    return config.algo == "dapg" and config.use_demos
+
+
 def initial_log_std(env, config: ml_collections.ConfigDict) -> jax.Array:
     """(A,) initial policy log-std: config.init_std_arm on the env's arm actions (its first
     ``num_arm``), config.init_std_hand on the rest. An entry < 0 takes the default: for a policy
     cloned from demos (DAPG with demos) the env's ``config.init_action_std`` (position actuators
     want small stds; mjrl likewise sets the std after BC), else 1 (from scratch: mjrl, paper)."""
-    cloned = config.algo == "dapg" and config.use_demos
-    default = tuple(getattr(env, "config", {}).get("init_action_std", (1.0, 1.0))) if cloned else (1.0, 1.0)
+    default = tuple(getattr(env, "config", {}).get("init_action_std", (1.0, 1.0))) if _cloned(config) else (1.0, 1.0)
     arm = config.init_std_arm if config.init_std_arm > 0 else default[0]
     hand = config.init_std_hand if config.init_std_hand > 0 else default[1]
     return jnp.log(env.per_part(arm, hand))
@@ -158,7 +162,7 @@ def npg_step_size(env, config: ml_collections.ConfigDict) -> float:
     is a far smaller move of the mean at a tight std), otherwise NPG_DELTA_PAPER."""
     if config.npg_delta > 0:
         return float(config.npg_delta)
-    at_env_std = config.algo == "dapg" and config.use_demos and config.init_std_arm <= 0 and config.init_std_hand <= 0
+    at_env_std = _cloned(config) and config.init_std_arm <= 0 and config.init_std_hand <= 0
     return float(getattr(env, "config", {}).get("npg_delta", NPG_DELTA_PAPER)) if at_env_std else NPG_DELTA_PAPER
 
 
