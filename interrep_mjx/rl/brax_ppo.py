@@ -50,10 +50,13 @@ from brax.envs.wrappers import training as brax_wrappers
 from interrep_mjx.rl.rollout import Transition, episode_metrics
 
 
+def _preferred_obs_key(obs_names) -> str:
+    return "state" if "state" in obs_names else "f_pro"
+
+
 def default_obs_key(env) -> str:
     """"state" where the env has a privileged state vector (grasp envs), else "f_pro"."""
-    obs = jax.eval_shape(env.reset, jax.random.PRNGKey(0)).obs
-    return "state" if "state" in obs else "f_pro"
+    return _preferred_obs_key(jax.eval_shape(env.reset, jax.random.PRNGKey(0)).obs)
 
 
 class BraxEnv(brax_base.Env):
@@ -75,7 +78,7 @@ class BraxEnv(brax_base.Env):
     @property
     def obs_key(self) -> str:
         """The policy's observation: obs_key, default "state" where the env has it, else "f_pro"."""
-        return self._obs_key or ("state" if "state" in self._obs_shapes else "f_pro")
+        return self._obs_key or _preferred_obs_key(self._obs_shapes)
 
     @property
     def observation_size(self) -> int:
