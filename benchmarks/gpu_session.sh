@@ -40,7 +40,8 @@
 #                worlds) on LEARN_DEMOS (default benchmarks/results/learning/demos.npz) and their objects;
 #                DIR/learning.tar.gz holds every run's log, config, metrics, curve and latest checkpoint, with
 #                summary.json and curves.png beside it. LEARN_RESUME=<an earlier learning.tar.gz> continues its
-#                runs; LEARN_MEM (0.9) is the GPU memory share of all runs together (less beside SYN_BG)
+#                runs; LEARN_MEM (0.9) is the GPU memory share of all runs together (less beside SYN_BG); LEARN_ITERS
+#                caps every run's iterations (141 x 512 worlds x 200 steps = the paper's 14.4 M env steps)
 #   synthesis    batched grasp synthesis (python -m interrep_mjx.demos.synthesize) on SYN_OBJECTS (default: the
 #                embedded set; SYN_NAMES: only these), SYN_CANDIDATES (64) per object x SYN_ROUNDS (4), DART noise
 #                SYN_NOISE (0.01,0.05); DIR/synthesis.npz, synthesis.synthesis.json, synthesis.log. SYN_BG=1 runs it
@@ -186,7 +187,7 @@ learning)
   timeout "${T:-590}" python benchmarks/learning.py --out /tmp/learning --minutes "${LEARN_MIN:-7.5}" "${resume[@]}" \
      --mem_fraction "${LEARN_MEM:-0.9}" --grace "${LEARN_GRACE:-1.5}" \
      --variants "${VARIANTS:-default,std1}" -- ${LEARN_FLAGS:---feature state --num_envs 256 --checkpoint_every 2} \
-     --demos "$ldemos" --object-names "$lobjects" --iters 100000 2>&1 | quiet | tee "$OUT/learning.log"
+     --demos "$ldemos" --object-names "$lobjects" --iters "${LEARN_ITERS:-100000}" 2>&1 | quiet | tee "$OUT/learning.log"
   cp /tmp/learning/summary.json /tmp/learning/curves.png "$OUT/" 2>/dev/null
   tar czf "$OUT/learning.tar.gz" -C /tmp/learning --exclude=runs . ;;
 synthesis)
