@@ -41,7 +41,8 @@
 #                DIR/learning.tar.gz holds every run's log, config, metrics, curve and latest checkpoint, with
 #                summary.json and curves.png beside it. LEARN_RESUME=<an earlier learning.tar.gz> continues its
 #                runs; LEARN_MEM (0.9) is the GPU memory share of all runs together (less beside SYN_BG); LEARN_ITERS
-#                caps every run's iterations (141 x 512 worlds x 200 steps = the paper's 14.4 M env steps)
+#                caps every run's iterations (141 x 512 worlds x 200 steps = the paper's 14.4 M env steps); LEARN_EVAL=N
+#                then evaluates every run's latest checkpoint (eval.py --episodes N --name train, T_EVAL s)
 #   synthesis    batched grasp synthesis (python -m interrep_mjx.demos.synthesize) on SYN_OBJECTS (default: the
 #                embedded set; SYN_NAMES: only these), SYN_CANDIDATES (64) per object x SYN_ROUNDS (4), DART noise
 #                SYN_NOISE (0.01,0.05); DIR/synthesis.npz, synthesis.synthesis.json, synthesis.log. SYN_BG=1 runs it
@@ -189,6 +190,15 @@ learning)
      --variants "${VARIANTS:-default,std1}" -- ${LEARN_FLAGS:---feature state --num_envs 256 --checkpoint_every 2} \
      --demos "$ldemos" --object-names "$lobjects" --iters "${LEARN_ITERS:-100000}" 2>&1 | quiet | tee "$OUT/learning.log"
   cp /tmp/learning/summary.json /tmp/learning/curves.png "$OUT/" 2>/dev/null
+  if [ -n "${LEARN_EVAL:-}" ]; then  # every run's latest checkpoint, deterministic, side by side on the GPU
+    runs=(); for v in ${VARIANTS//,/ }; do [ -d "/tmp/learning/$v/checkpoints" ] && runs+=("/tmp/learning/$v"); done
+    for r in "${runs[@]}"; do
+      XLA_PYTHON_CLIENT_MEM_FRACTION=$(python3 -c "print(0.9 / ${#runs[@]})") timeout "${T_EVAL:-240}" \
+         python eval.py "$r" --episodes "$LEARN_EVAL" --name train 2>&1 | quiet > "$r/eval_train.log" &
+    done
+    wait
+    for r in "${runs[@]}"; do cp "$r/eval_train.json" "$OUT/$(basename "$r")_eval_train.json" 2>/dev/null; done
+  fi
   tar czf "$OUT/learning.tar.gz" -C /tmp/learning --exclude=runs . ;;
 synthesis)
   syn() {
