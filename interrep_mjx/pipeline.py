@@ -8,6 +8,8 @@ every ``render_every`` steps, held in between).
 
 from __future__ import annotations
 
+from typing import Callable
+
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -15,6 +17,7 @@ from mujoco import mjx
 
 from interrep_mjx.demos.dataset import DemoSet
 from interrep_mjx.features import is_privileged, make_visual_pipeline, uses_vision, visual_dim
+from interrep_mjx.progress import Progress
 from interrep_mjx.render import Renderer
 from interrep_mjx.rl.rollout import Observer, Starts
 from interrep_mjx.rl.train import Demos
@@ -37,8 +40,10 @@ def build_observer(env, feature: str, encoder: Encoder | None, render_every: int
     return Observer(env.pro_size, visual_dim(feature, encoder.dim), render_every, visual), renderer
 
 
-def demo_inputs(env, observer: Observer, demos: DemoSet, aux, key: jax.Array, batch: int = 256) -> Demos:
-    """Flattened demo samples: pro (N, P), vis (N, V), action (N, A) with N = demos x steps."""
+def demo_inputs(env, observer: Observer, demos: DemoSet, aux, key: jax.Array, batch: int = 256,
+                progress: Callable[[str], None] | None = None) -> Demos:
+    """Flattened demo samples: pro (N, P), vis (N, V), action (N, A) with N = demos x steps.
+    progress: where a progress line goes after each batch of rendered demo images (None: nowhere)."""
     d, t = demos.f_pro.shape[:2]
     every = observer.render_every
     pro = jnp.asarray(demos.f_pro.reshape(d * t, -1))
@@ -60,12 +65,15 @@ def demo_inputs(env, observer: Observer, demos: DemoSet, aux, key: jax.Array, ba
         return observer.visual(data, oid, k, aux)
 
     out = []
+    said = Progress("[train] demo features: images", len(ids), progress, every_s=0.0) if progress else None
     for i in range(0, len(ids), batch):
         q, o = qpos[i:i + batch], ids[i:i + batch]
         pad = batch - len(o)
         q = np.concatenate([q, np.repeat(q[:1], pad, 0)])
         o = np.concatenate([o, np.repeat(o[:1], pad, 0)])
         out.append(np.asarray(vis_of(jnp.asarray(q), jnp.asarray(o, jnp.int32), jax.random.fold_in(key, i)))[:batch - pad])
+        if said:
+            said(i + len(o) - pad)
     vis = np.concatenate(out).reshape(d, len(ticks), -1)
     vis = np.repeat(vis, every, axis=1)[:, :t]                            # hold for render_every steps
     return Demos(pro, jnp.asarray(vis.reshape(d * t, -1)), act, starts)

@@ -41,6 +41,15 @@ def cpu_pin_needed() -> bool:
     return not gpu_expected() and os.environ.get("INTERREP_MJX_NO_PIN", "") != "1"
 
 
+def usable_cores() -> list[int]:
+    """The cores this process tree may use: those allowed before the one-core pin (which only the jax
+    process needs; a helper process that runs no jax may take another of them)."""
+    allowed = os.environ.get("INTERREP_MJX_ALLOWED_CORES")
+    if allowed:
+        return [int(c) for c in allowed.split(",")]
+    return sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else list(range(os.cpu_count() or 1))
+
+
 def pin_cpu_if_needed() -> bool:
     """Pins this process to one core when it will run jax on the CPU. Returns True if pinned.
 
@@ -51,8 +60,7 @@ def pin_cpu_if_needed() -> bool:
         return False
     # the cores this process tree may use, kept from before the first pin: a child of a pinned
     # process (a pytest-xdist worker) inherits the one-core mask but may take another core
-    allowed = os.environ.get("INTERREP_MJX_ALLOWED_CORES")
-    cores = [int(c) for c in allowed.split(",")] if allowed else sorted(os.sched_getaffinity(0))
+    cores = usable_cores()
     os.environ["INTERREP_MJX_ALLOWED_CORES"] = ",".join(map(str, cores))
     os.sched_setaffinity(0, {cores[int(os.environ.get("INTERREP_MJX_PIN_CORE", "0")) % len(cores)]})
     if "jax" in sys.modules:

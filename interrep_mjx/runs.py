@@ -181,11 +181,12 @@ def check_config(config: dict) -> None:
                          "two rendered images (--horizon, --set env.horizon)")
 
 
-def build(config: dict, run_dir: Path, log=print, mesh=None):
+def build(config: dict, run_dir: Path, log=print, mesh=None, progress: bool = False):
     """Env, observer, train functions, demos, encoder from a run config (mesh: device mesh for
     data parallelism over worlds, or None). The cheap checks come first: the object meshes, a demo
     file's hand and physics, then the encoder's weights, before the objects are decomposed (minutes on
-    a cold cache)."""
+    a cold cache). progress: progress lines of the demo search, the demo features and, on the CPU,
+    of every rollout (``make_train``)."""
     import jax
     import jax.numpy as jnp
 
@@ -203,7 +204,8 @@ def build(config: dict, run_dir: Path, log=print, mesh=None):
         env = make_env("point_reach", config=({"horizon": config["horizon"]} if config["horizon"] else None))
         observer = Observer(6, 0, RENDER_EVERY)
         train_cfg.update(hidden=(64, 64), use_demos=False)
-        return env, observer, make_train(train_cfg, env, observer, mesh=mesh), None, None, None, train_cfg
+        fns = make_train(train_cfg, env, observer, mesh=mesh, progress=progress)
+        return env, observer, fns, None, None, None, train_cfg
     env_name = TASK_ENVS[config["task"]].format(hand=config["hand"])
     env_cfg = env_config(config)
     selected = None
@@ -240,21 +242,21 @@ def build(config: dict, run_dir: Path, log=print, mesh=None):
             demoset = check_demos(demoset, path, env)
         else:
             log(f"generating demos by scripted grasp search ({config['demo_candidates']} candidates/object)...")
-            demoset = generate_demos(env, jax.random.PRNGKey(1234), config["demo_candidates"], keep=4)
+            demoset = generate_demos(env, jax.random.PRNGKey(1234), config["demo_candidates"], keep=4, verbose=progress)
             if jax.process_index() == 0:  # every process generates the same demos; one writes them
                 save_demos(path, demoset)
         if len(demoset) == 0:
             raise SystemExit("no successful demonstration; use --no-demos or --algo ppo")
         log(f"demos: {len(demoset)} trajectories from {path}")
-        demos = demo_inputs(env, observer, demoset, aux, jax.random.PRNGKey(7))
-    fns = make_train(train_cfg, env, observer, demos, mesh=mesh)
+        demos = demo_inputs(env, observer, demoset, aux, jax.random.PRNGKey(7), progress=log if progress else None)
+    fns = make_train(train_cfg, env, observer, demos, mesh=mesh, progress=progress)
     return env, observer, fns, demos, aux, encoder, train_cfg
 
 
-def init_runners(fns, observer, env, demos, aux, seeds, bc_epochs, bc_lr, log=print):
+def init_runners(fns, observer, env, demos, aux, seeds, bc_epochs, bc_lr, log=print, progress: bool = False):
     """(runner states of every seed (seeds, ...), BC losses {bc/loss_first, bc/loss_last} or {}): fresh
     policy and value nets, the observation normaliser fitted to the demos (if any), then bc_epochs of
-    behaviour cloning (0: none)."""
+    behaviour cloning (0: none; progress: its progress lines on the CPU)."""
     import jax
     import jax.numpy as jnp
     from interrep_mjx.demos.bc import behaviour_clone
@@ -272,7 +274,7 @@ def init_runners(fns, observer, env, demos, aux, seeds, bc_epochs, bc_lr, log=pr
             norm = Normalizer.fit(demos.pro, demos.vis)
         if clone:
             params, bc = behaviour_clone(fns.nets, params, norm, demos, jax.random.fold_in(key, 1), bc_epochs,
-                                         64, bc_lr)
+                                         64, bc_lr, "[train] BC epoch" if progress else None)
         return fns.init(jax.random.fold_in(key, 2), params, norm, None), bc
 
     runners, bc = jax.jit(jax.vmap(one))(jnp.asarray(seeds))
@@ -286,11 +288,11 @@ def init_runners(fns, observer, env, demos, aux, seeds, bc_epochs, bc_lr, log=pr
 BC_CHECK_WORLDS = 32  # random placements of the BC check (a CPU run renders and encodes each of their images)
 
 
-def bc_check(fns, env, runners, demos, aux, num_envs: int, key) -> dict:
+def bc_check(fns, env, runners, demos, aux, num_envs: int, key, progress: bool = False) -> dict:
     """Closed-loop, deterministic success of every seed's (cloned) policy (iteration 0 of a run):
     from the demos' own starts, and at random placements of every object (min(num_envs,
     BC_CHECK_WORLDS) worlds, objects in turn). Returns the mean over seeds of each:
-    bc/success_demo_starts, bc/success_random."""
+    bc/success_demo_starts, bc/success_random. progress: the rollout's progress lines on the CPU."""
     import jax
     import jax.numpy as jnp
     from interrep_mjx.rl.rollout import Starts
@@ -304,7 +306,8 @@ def bc_check(fns, env, runners, demos, aux, num_envs: int, key) -> dict:
 
     @jax.jit
     def run(r):
-        return fns.evaluate(r.params, r.norm, key, starts.object_id, aux, starts=starts)[0]
+        return fns.evaluate(r.params, r.norm, key, starts.object_id, aux, starts=starts,
+                            progress="[train] BC check: rollout step" if progress else None)[0]
 
     success = jax.vmap(run)(runners)                       # (seeds, D + num_envs)
     n = d.object_id.shape[0]

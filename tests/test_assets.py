@@ -87,3 +87,21 @@ def _empty_dir(tmp_path):
     d = tmp_path / "nothing_here"
     d.mkdir()
     return d
+
+
+def test_objects_not_in_the_cache_are_decomposed_in_helper_processes(tmp_path, capsys):
+    """One line per object with its time and the stage's ETA; the pieces land in the cache, where the
+    next call finds them without a helper."""
+    from interrep_mjx.assets import default_objects
+    cfg = default_config()
+    cfg.cache_dir = str(tmp_path)
+    names = ["box_small", "sphere_small"]
+    first = default_objects(cfg, names)
+    err = capsys.readouterr().err
+    assert "[objects] 2 of 2 objects are not in the cache" in err and " process(es)" in err
+    for name in names:
+        assert f"procedural:{name}: 1 convex pieces in " in err
+    assert "[objects] 1/2, " in err and "[objects] 2/2, " in err and "ETA" in err
+    again = default_objects(cfg, names)
+    assert capsys.readouterr().err == ""
+    assert [o.name for o in again] == names and all(np.array_equal(a.com, b.com) for a, b in zip(first, again))

@@ -226,8 +226,9 @@ def _cache_file(mesh: trimesh.Trimesh, cfg: ml_collections.ConfigDict) -> Path:
     return _cache_dir(cfg) / f"{_cache_key(mesh, cfg)}.npz"
 
 
-def _process_repaired(mesh: trimesh.Trimesh, name: str, cfg: ml_collections.ConfigDict, source: str) -> ObjectAsset:
-    """process_mesh of a ``_repair``-ed mesh; says how long each object not in the cache took."""
+def _process_repaired(mesh: trimesh.Trimesh, name: str, cfg: ml_collections.ConfigDict, source: str,
+                      say=_note) -> ObjectAsset:
+    """process_mesh of a ``_repair``-ed mesh; say()s how long each object not in the cache took."""
     label = source or name
     cached = _cache_file(mesh, cfg)
     scale = _scale_to_hand(mesh, label, cfg.extent_range)
@@ -260,7 +261,7 @@ def _process_repaired(mesh: trimesh.Trimesh, name: str, cfg: ml_collections.Conf
         hull_faces=tuple(np.asarray(h.faces) for h in hulls), mass=float(cfg.mass), com=com,
         inertia=inertia, scale=scale, extent=np.asarray(mesh.extents), source=source)
     _save_cached(cached, asset)
-    _note(f"{label}: {len(hulls)} convex pieces in {time.time() - t0:.1f} s"
+    say(f"{label}: {len(hulls)} convex pieces in {time.time() - t0:.1f} s"
           + (" (not watertight: CoACD remeshed it first)" if remeshed else ""))
     return asset
 
@@ -319,14 +320,56 @@ def _checked(items: Meshes, cfg: ml_collections.ConfigDict) -> Meshes:
 
 
 def process_objects(selected: Meshes, cfg: ml_collections.ConfigDict | None = None) -> list[ObjectAsset]:
-    """The objects of ``select_objects``, processed (convex decomposition, cached), with a line per
-    object not in the cache."""
+    """The objects of ``select_objects``, processed (convex decomposition, cached). Those not in the
+    cache are decomposed in helper processes, one per usable core (``_decompose_all``)."""
     cfg = cfg or default_config()
-    todo = sum(not _cache_file(mesh, cfg).is_file() for _, mesh, _ in selected)
+    todo = [item for item in selected if not _cache_file(item[1], cfg).is_file()]
     if todo:
-        _note(f"{todo} of {len(selected)} objects are not in the cache ({_cache_dir(cfg)}): convex decomposition, "
-              "seconds to minutes each")
+        _decompose_all(todo, cfg, len(selected))
     return [_process_repaired(mesh, name, cfg, source) for name, mesh, source in selected]
+
+
+def _decompose_all(todo: Meshes, cfg: ml_collections.ConfigDict, of: int) -> None:
+    """Decomposes the (name, mesh, source) items into the cache, in spawned processes (they run no
+    jax, so each takes a core of its own, beside a jax process pinned to one), with a progress line
+    per object and at least every ``progress.EVERY_S`` seconds."""
+    import multiprocessing
+    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+
+    from interrep_mjx.platform import usable_cores
+    from interrep_mjx.progress import EVERY_S, Progress
+
+    cores = usable_cores()[:len(todo)]
+    _note(f"{len(todo)} of {of} objects are not in the cache ({_cache_dir(cfg)}): convex decomposition, seconds "
+          f"to minutes each, in {len(cores)} process(es)")
+    ctx = multiprocessing.get_context("spawn")
+    free = ctx.Queue()
+    for core in cores:
+        free.put(core)
+    progress = Progress("[objects]", len(todo), every_s=0.0)
+    with ProcessPoolExecutor(len(cores), mp_context=ctx, initializer=_take_core, initargs=(free,)) as pool:
+        pending = {pool.submit(_decompose_one, item, cfg): item[2] or item[0] for item in todo}
+        while pending:
+            done, _ = wait(pending, timeout=EVERY_S, return_when=FIRST_COMPLETED)
+            for future in done:
+                del pending[future]
+                progress(progress.done + 1, future.result())
+            if not done:
+                progress.waiting("decomposing " + ", ".join(label for f, label in pending.items() if f.running()))
+
+
+def _take_core(free) -> None:
+    """A decomposition process's initializer: it runs on the next free core."""
+    if hasattr(os, "sched_setaffinity"):
+        os.sched_setaffinity(0, {free.get()})
+
+
+def _decompose_one(item: tuple[str, trimesh.Trimesh, str], cfg: ml_collections.ConfigDict) -> str:
+    """Decomposes one (name, mesh, source) into the cache; returns its line."""
+    name, mesh, source = item
+    lines = []
+    _process_repaired(mesh, name, cfg, source, say=lines.append)
+    return lines[0] if lines else f"{source or name}: in the cache"
 
 
 def load_object_dir(path: str | os.PathLike, cfg: ml_collections.ConfigDict | None = None,

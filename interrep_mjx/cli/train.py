@@ -30,9 +30,26 @@ from interrep_mjx.runs import (TASK_ENVS, TASKS_WITHOUT_DEMOS, bc_check, build, 
                               parse_override, physics_defaults, physics_for_resume, uses_objects)
 
 
+# flags whose default depends on where the run is: the paper's protocol on a GPU; on a CPU (no GPU found)
+# the README's main job in about 15 min on 2 cores (docs/results.md, "CPU"). A flag given wins; a resumed
+# run keeps its own value of a flag not given
+GPU_DEFAULTS = dict(iters=900, image_size=224, checkpoint_every=10)
+CPU_DEFAULTS = dict(iters=2, image_size=64, checkpoint_every=1)
+
 # train.py flags that set the run's physics: (flag, env config key)
 PHYSICS_FLAGS = (("timestep", "timestep"), ("frame_skip", "frame_skip"), ("solver_iterations", "iterations"),
                  ("ls_iterations", "ls_iterations"))
+
+
+def _platform_help(what: str, key: str) -> str:
+    return f"{what} (default: {GPU_DEFAULTS[key]} on a GPU, {CPU_DEFAULTS[key]} on a CPU)"
+
+
+def cpu_defaults_line(keys: list[str]) -> str:
+    """The log line of the CPU defaults a run took (``CPU_DEFAULTS`` keys), beside what a GPU takes."""
+    flags = lambda values: ", ".join(f"--{k} {values[k]}" for k in keys)
+    return (f"CPU defaults (no GPU found; a flag given overrides them): {flags(CPU_DEFAULTS)}; "
+            f"on a GPU: {flags(GPU_DEFAULTS)}")
 
 
 def parse_args(argv=None) -> argparse.Namespace:
@@ -49,12 +66,13 @@ def parse_args(argv=None) -> argparse.Namespace:
     p.add_argument("--encoder", default="default",
                    help="encoder weights: orbax dir, .pth, 'default' (project weights) or 'random'")
     p.add_argument("--encoder-kind", default="vit_s16", choices=["vit_s16", "resnet50"])
-    p.add_argument("--iters", type=int, default=None, help="RL iterations (default: 900 on GPU, 2 on CPU)")
+    p.add_argument("--iters", type=int, default=None, help=_platform_help("RL iterations", "iters"))
     p.add_argument("--num_envs", "--num-envs", type=int, default=64, help="trajectories per iteration")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--seeds", default=None, help="comma list: several seeds in one compiled program")
     p.add_argument("--horizon", type=int, default=None, help="episode length (default: the task's)")
-    p.add_argument("--image_size", "--image-size", type=int, default=224)
+    p.add_argument("--image_size", "--image-size", type=int, default=None,
+                   help=_platform_help("rendered image side, px", "image_size"))
     p.add_argument("--timestep", type=float, default=None, help="physics step, s (default: the env's)")
     p.add_argument("--frame_skip", "--frame-skip", type=int, default=None,
                    help="physics steps per env step (default: the env's)")
@@ -72,7 +90,9 @@ def parse_args(argv=None) -> argparse.Namespace:
                    help="ARM,HAND: the policy's initial exploration std on arm and hand actions "
                         "(default: the env's, Adroit/Allegro grasp 0.01,0.05; mjrl and the paper: 1,1)")
     p.add_argument("--demo_candidates", type=int, default=8, help="scripted candidates per object")
-    p.add_argument("--checkpoint_every", type=int, default=10)
+    p.add_argument("--checkpoint_every", type=int, default=None,
+                   help=_platform_help("iterations per compiled chunk, each followed by metrics, curves and a "
+                                       "checkpoint", "checkpoint_every"))
     p.add_argument("--devices", type=int, default=None,
                    help="devices to split the worlds over (default: all visible)")
     p.add_argument("--coordinator", default=None,
@@ -86,6 +106,10 @@ def parse_args(argv=None) -> argparse.Namespace:
                    help="stop (checkpointed) after the first chunk that ends past this wall time")
     add_debug_flag(p)
     args = p.parse_args(argv)
+    args.cpu_defaults = [] if gpu_expected() else [k for k in CPU_DEFAULTS if getattr(args, k) is None]
+    for key, value in (GPU_DEFAULTS if gpu_expected() else CPU_DEFAULTS).items():
+        if getattr(args, key) is None:
+            setattr(args, key, value)
     check_ranges(p, args, dict(num_envs=1, iters=1, checkpoint_every=1, demo_candidates=1, bc_epochs=0, num_processes=1,
                                devices=1, frame_skip=1, solver_iterations=1, ls_iterations=1),
                  ("bc_lr", "max_minutes", "timestep"), dict(image_size=16))
@@ -112,8 +136,6 @@ def parse_args(argv=None) -> argparse.Namespace:
         p.error(f"--seeds must be a comma list of integers, got {args.seeds!r}")
     if args.coordinator and not 0 <= args.process_id < args.num_processes:
         p.error(f"--process_id must be in [0, {args.num_processes}), got {args.process_id}")
-    if args.iters is None:
-        args.iters = 900 if gpu_expected() else 2
     args.overrides = {}
     for item in args.set:
         try:
@@ -152,7 +174,8 @@ def run_config(args) -> dict:
                 iters=args.iters, num_envs=args.num_envs, seeds=args.seed_list, horizon=args.horizon,
                 image_size=args.image_size, physics=args.physics, bc_epochs=args.bc_epochs, bc_lr=args.bc_lr,
                 init_std=args.init_std_pair, **({"overrides": args.overrides} if args.overrides else {}),
-                demo_candidates=args.demo_candidates, checkpoint_every=args.checkpoint_every)
+                demo_candidates=args.demo_candidates, checkpoint_every=args.checkpoint_every,
+                **({"cpu_defaults": args.cpu_defaults} if args.cpu_defaults else {}))
 
 
 def progress_line(row: dict) -> str:
@@ -217,6 +240,10 @@ def _start(args, primary: bool, log) -> Started:
         if not (run_dir / "config.json").is_file():
             raise SystemExit(f"--resume: {run_dir} holds no run (no config.json); start it without --resume")
         saved = ck.read_config(run_dir)
+        for key in args.cpu_defaults:  # the run's own value of a flag not given
+            setattr(args, key, saved.get(key, getattr(args, key)))
+        args.cpu_defaults = [k for k in args.cpu_defaults if getattr(args, k) == CPU_DEFAULTS[k]]
+        config = run_config(args)
         overridden = any(getattr(args, flag) is not None for flag, _ in PHYSICS_FLAGS)
         config["physics"] = physics_for_resume(saved, config["physics"], overridden)
         ck.check_resume(saved, config)
@@ -226,6 +253,8 @@ def _start(args, primary: bool, log) -> Started:
         raise SystemExit(f"{run_dir} already holds a run; pass --resume to continue it or another --out")
     log(f"device: {jax.devices()[0].device_kind} x {jax.device_count()} in {jax.process_count()} process(es); "
         f"run dir {run_dir}")
+    if args.cpu_defaults:
+        log(cpu_defaults_line(args.cpu_defaults))
     n_dev = args.devices or jax.device_count()
     if n_dev > jax.device_count():
         raise SystemExit(f"--devices {n_dev}: only {jax.device_count()} visible")
@@ -236,18 +265,19 @@ def _start(args, primary: bool, log) -> Started:
         from jax.sharding import Mesh
         mesh = Mesh(np.array(jax.devices()[:n_dev]), ("worlds",))
         log(f"data parallel over {n_dev} devices ({args.num_envs // n_dev} worlds each)")
-    env, observer, fns, demos, aux, _, _ = build(config, run_dir, log, mesh)
+    env, observer, fns, demos, aux, _, _ = build(config, run_dir, log, mesh, progress=True)
     if config["algo"] == "dapg":
         log(f"NPG KL step {fns.npg_delta:g} (train.npg_delta; rl.train.npg_step_size)")
     bc_epochs = 0 if resume or demos is None else args.bc_epochs  # a resume restores the BC'd policy
-    runners, bc_loss = init_runners(fns, observer, env, demos, aux, args.seed_list, bc_epochs, args.bc_lr, log)
+    runners, bc_loss = init_runners(fns, observer, env, demos, aux, args.seed_list, bc_epochs, args.bc_lr, log,
+                                    progress=True)
     start, rows = 0, []
     if resume:
         start, runners = ck.restore_state(run_dir, runners)
         log(f"resumed from iteration {start}")
     elif demos is not None and demos.starts is not None:  # iteration 0: the clone, closed loop
         rows = [{"iteration": 0, **bc_loss, **bc_check(fns, env, runners, demos, aux, args.num_envs,
-                                                        jax.random.PRNGKey(args.seed_list[0] + 99))}]
+                                                        jax.random.PRNGKey(args.seed_list[0] + 99), progress=True)}]
         log(f"BC clone, deterministic: success {100 * rows[0]['bc/success_demo_starts']:.1f}% from the demo "
             f"starts, {100 * rows[0]['bc/success_random']:.1f}% at random placements")
     if primary:
@@ -307,14 +337,13 @@ def _train_loop(args, started: Started, primary: bool, log, t_call: float) -> in
         it += n
         if primary:
             ck.append_metrics(run_dir, rows)
+            ck.plot_curves(run_dir)
         ck.save_state(run_dir, it, runners)
         rate = steps_per_iter * n / dt
         eta = (args.iters - it) * dt / n
         last = rows[-1]
         log(f"iter {it}/{args.iters}  {rate:,.0f} env-steps/s  return {last['episode_return']:.2f}  "
             f"success {100 * last['success_rate']:.1f}%  {progress_line(last)}  ETA {eta / 60:.1f} min")
-    if primary:
-        ck.plot_curves(run_dir)
     done = "done" if it >= args.iters else "stopped (resume with --resume)"
     log(f"{done}: {it} iterations, {(time.time() - t_start) / 60:.1f} min this call; see {run_dir}")
     return it

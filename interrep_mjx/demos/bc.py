@@ -11,6 +11,7 @@ import jax
 import jax.numpy as jnp
 import optax
 
+from interrep_mjx.progress import device_report
 from interrep_mjx.rl.networks import Networks, Normalizer, action_dist
 from interrep_mjx.rl.train import Demos
 
@@ -21,8 +22,10 @@ def bc_loss(nets: Networks, params: dict, norm: Normalizer, pro, vis, action) ->
 
 
 def behaviour_clone(nets: Networks, params: dict, norm: Normalizer, demos: Demos, key: jax.Array,
-                    epochs: int = 200, batch: int = 64, lr: float = 1e-5) -> tuple[dict, jax.Array]:
-    """Returns (params with trained 'proj' and 'pi', per-epoch mean loss (epochs,)). Jittable."""
+                    epochs: int = 200, batch: int = 64, lr: float = 1e-5, progress: str | None = None
+                    ) -> tuple[dict, jax.Array]:
+    """Returns (params with trained 'proj' and 'pi', per-epoch mean loss (epochs,)). Jittable.
+    progress: label of progress lines with the loss, on the CPU (``progress.device_report``)."""
     n = demos.pro.shape[0]
     steps = max(n // batch, 1)
     opt = optax.adam(lr)
@@ -43,5 +46,15 @@ def behaviour_clone(nets: Networks, params: dict, norm: Normalizer, demos: Demos
         (tr, st), ls = jax.lax.scan(mb, (tr, st), perm)
         return (tr, st), ls.mean()
 
-    (trainable, _), losses = jax.lax.scan(epoch, (trainable, opt.init(trainable)), jax.random.split(key, epochs))
+    def epoch_reported(carry, x):
+        carry, l = epoch(carry, x[0])
+        device_report(progress, x[1] + 1, epochs, l, "loss")
+        return carry, l
+
+    keys = jax.random.split(key, epochs)
+    if progress:
+        device_report(progress, 0, epochs, demos.action[0, 0])
+        (trainable, _), losses = jax.lax.scan(epoch_reported, (trainable, opt.init(trainable)), (keys, jnp.arange(epochs)))
+    else:
+        (trainable, _), losses = jax.lax.scan(epoch, (trainable, opt.init(trainable)), keys)
     return {**params, **trainable}, losses

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import argparse
 import sys
-import time
 
 import jax
 import jax.numpy as jnp
@@ -20,6 +19,7 @@ import numpy as np
 from interrep_mjx.demos.dataset import DemoSet, load_demos, merge_demos, save_demos
 from interrep_mjx.demos.generate import demo_meta
 from interrep_mjx.demos.scripted import rollouts_in_batches
+from interrep_mjx.progress import Progress
 from interrep_mjx.rl.rollout import collect
 
 
@@ -39,8 +39,7 @@ def policy_demos(loaded: dict, episodes: int = 32, keep: int = 16, seed: int = 0
         return final, dict(qpos=trs.qpos, f_pro=trs.pro, action=jnp.clip(trs.action, -1.0, 1.0),
                            lift=trs.metrics["lift_height"])
 
-    t0 = time.time()
-    progress = lambda done, n: log(f"policy demos: {done}/{n} episodes, {time.time() - t0:.0f} s")
+    progress = Progress("policy demos: episodes", len(ids), log, every_s=0.0)
     out = rollouts_in_batches(jax.jit(run), jax.random.PRNGKey(seed), ids, jnp.zeros(len(ids)),
                               min(batch, len(ids)), progress=progress)
     rates = {n: float(out["success"][ids == i].mean()) for i, n in enumerate(names)}

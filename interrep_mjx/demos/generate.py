@@ -10,8 +10,6 @@ that meet the env's success criterion become demonstrations.
 from __future__ import annotations
 
 import argparse
-import sys
-import time
 from pathlib import Path
 
 import jax
@@ -19,6 +17,7 @@ import numpy as np
 
 from interrep_mjx.demos.dataset import DemoSet, save_demos
 from interrep_mjx.demos.scripted import default_params, jit_rollout, rollouts_in_batches, sample_params
+from interrep_mjx.progress import Progress
 from interrep_mjx.runs import action_mapping_of, hand_scene_digest, physics_of
 
 
@@ -39,17 +38,18 @@ def generate_demos(env, key: jax.Array, candidates: int = 16, keep: int = 8, bat
     """Scripted-grasp search over all objects of env; returns the successful rollouts
     (at most ``keep`` per object, ``steps`` long, default the horizon) and per-object
     success rates in meta. noise (arm, hand): DART action noise of the rollouts (see
-    ``scripted.rollout``; the recorded actions are the clean ones), recorded in meta."""
+    ``scripted.rollout``; the recorded actions are the clean ones), recorded in meta. verbose: progress
+    lines, on the CPU also from inside the compiled rollouts (a program jax's persistent cache skips)."""
     n_obj = env.num_objects
     ids = np.repeat(np.arange(n_obj), candidates)
     k_params, k_roll = jax.random.split(key)
     params = sample_params(k_params, len(ids))
     first = jax.tree.map(lambda d, p: p.at[::candidates].set(d), default_params(), params)  # one default each
-    run = jit_rollout(env, steps, None if noise is None else tuple(map(float, noise)))
-    t0 = time.time()
-    progress = (lambda done, n: print(f"demos: {done}/{n} rollouts, {time.time() - t0:.0f} s", file=sys.stderr)
-                ) if verbose else None
-    cat = rollouts_in_batches(run, k_roll, ids, first, min(batch, len(ids)), progress=progress)
+    batch = min(batch, len(ids))
+    run = jit_rollout(env, steps, None if noise is None else tuple(map(float, noise)),
+                      f"[demos] {batch} scripted rollouts, step" if verbose else None)
+    progress = Progress("[demos] rollouts", len(ids), every_s=0.0) if verbose else None
+    cat = rollouts_in_batches(run, k_roll, ids, first, batch, progress=progress)
     rates = {name: float(cat["success"][ids == i].mean()) for i, name in enumerate(env.bank.names)}
     chosen = np.concatenate([np.flatnonzero(cat["success"] & (ids == i))[:keep] for i in range(n_obj)])
     meta = demo_meta(env, "scripted_grasp_search", rates, candidates, noise)

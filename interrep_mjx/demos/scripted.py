@@ -27,6 +27,7 @@ from interrep_mjx.demos.kinematics import servo_ctrl, solve_site_ik
 from interrep_mjx.envs.base import State
 from interrep_mjx.envs.grasp import GraspEnv
 from interrep_mjx.envs.hands import HANDS
+from interrep_mjx.progress import device_report
 
 
 @struct.dataclass
@@ -167,12 +168,14 @@ class ScriptedGrasp:
 
 
 def rollout(env: GraspEnv, script: ScriptedGrasp, rng: jax.Array, object_ids: jax.Array,
-            params: GraspParams, steps: int | None = None, noise: tuple[float, float] | None = None):
+            params: GraspParams, steps: int | None = None, noise: tuple[float, float] | None = None,
+            progress: str | None = None):
     """Batched scripted rollouts. object_ids (B,), params batched (B, ...). noise (arm, hand): the
     std of Gaussian noise added to the executed arm and hand actions (DART: the trajectory visits
     the states a noisy policy reaches, 'action' stays the script's clean action, its label there).
     The script's actions are absolute targets; 'action' is in the env's mapping (env.action_toward)
     and the noise is added to the target (with arm_action "delta" it does not accumulate).
+    progress: label of progress lines on the CPU (``progress.device_report``); None: none.
 
     Returns (final State (B, ...), per-step trajectory dict of (T, B, ...) arrays:
     'qpos', 'f_pro', 'state', 'action', 'reward', 'success', 'lift' (the object's height above its start, m))."""
@@ -194,19 +197,30 @@ def rollout(env: GraspEnv, script: ScriptedGrasp, rng: jax.Array, object_ids: ja
                    reward=nxt.reward, success=nxt.metrics["success"], lift=nxt.metrics["lift_height"])
         return (nxt, sc), out
 
-    (state, _), traj = jax.lax.scan(body, (state, plan), jax.random.split(k_noise, steps))
+    def body_reported(carry, x):
+        carry, out = body(carry, x[0])
+        device_report(progress, x[1] + 1, steps, out["reward"].mean())
+        return carry, out
+
+    keys = jax.random.split(k_noise, steps)
+    if progress:
+        device_report(progress, 0, steps, state.reward.mean())
+        (state, _), traj = jax.lax.scan(body_reported, (state, plan), (keys, jnp.arange(steps)))
+    else:
+        (state, _), traj = jax.lax.scan(body, (state, plan), keys)
     return state, traj
 
 
 @functools.lru_cache(maxsize=16)
-def jit_rollout(env: GraspEnv, steps: int | None = None, noise: tuple[float, float] | None = None) -> Callable:
+def jit_rollout(env: GraspEnv, steps: int | None = None, noise: tuple[float, float] | None = None,
+                progress: str | None = None) -> Callable:
     """``rollout`` of env's scripted grasp, jitted: (rng, object_ids (B,), params (B, ...)) -> (final, traj).
 
     One jitted function per (env, steps), so every caller in a process (the demo generator, the
     tests, the benchmarks) shares its traced and compiled programs, one per batch size; other
     processes get the compiled ones from the persistent cache (``platform.enable_compilation_cache``)."""
     script = ScriptedGrasp(env)
-    return jax.jit(lambda r, i, p: rollout(env, script, r, i, p, steps=steps, noise=noise))
+    return jax.jit(lambda r, i, p: rollout(env, script, r, i, p, steps=steps, noise=noise, progress=progress))
 
 
 LIFTED_BY = 120  # env step by which the scripted lift is done (rollouts of >= 320 steps hold for 200 more)
@@ -224,13 +238,14 @@ def held_after_lift(env: GraspEnv, traj: dict, steps: int = 200, min_height: flo
 
 def rollouts_in_batches(run: Callable, key: jax.Array, object_ids: np.ndarray, inputs,
                         batch: int, keys: tuple[str, ...] = ("qpos", "f_pro", "action"),
-                        progress: Callable[[int, int], None] | None = None) -> dict:
+                        progress: Callable[[int], None] | None = None) -> dict:
     """run(key, object_ids (B,), inputs (B, ...)) -> (final State, trajectory of (T, B, ...)), as
     ``jit_rollout``'s (inputs: GraspParams), over N worlds, ``batch`` per call (a short last batch is
     padded with copies of the first world: every call has one shape, one compiled program).
 
     Returns numpy arrays: the trajectory entries ``keys`` (N, T, ...), 'success' (N,) bool and
-    'lift_max' (N,) the object's highest lift above its start [m]; progress(done, N) after each call."""
+    'lift_max' (N,) the object's highest lift above its start [m]; progress(done) after each call
+    (a ``progress.Progress`` of N)."""
     n = len(object_ids)
     out = {k: [] for k in (*keys, "success", "lift_max")}
     for start in range(0, n, batch):
@@ -245,5 +260,5 @@ def rollouts_in_batches(run: Callable, key: jax.Array, object_ids: np.ndarray, i
         out["success"].append(np.asarray(final.metrics["success"])[:m] > 0)
         out["lift_max"].append(np.asarray(traj["lift"]).max(0)[:m])
         if progress:
-            progress(min(start + batch, n), n)
+            progress(min(start + batch, n))
     return {k: np.concatenate(v) for k, v in out.items()}

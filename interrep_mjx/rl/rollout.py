@@ -14,6 +14,7 @@ from typing import Callable, NamedTuple
 import jax
 import jax.numpy as jnp
 
+from interrep_mjx.progress import device_report
 from interrep_mjx.rl.networks import Networks, Normalizer, action_dist, log_prob
 
 
@@ -74,11 +75,13 @@ class Starts(NamedTuple):
 
 def collect(env, observer: Observer, nets: Networks, params: dict, norm: Normalizer, key: jax.Array,
             num_envs: int, object_ids: jax.Array | None = None, deterministic: bool = False, aux=None,
-            mesh=None, starts: Starts | None = None):
+            mesh=None, starts: Starts | None = None, progress: str | None = None, progress_index=None):
     """One episode in each of num_envs worlds. Returns (Transition of (T, B, ...), final state).
     object_ids (B,): the worlds' objects (random placements); starts: their whole placements instead.
     mesh: optional 1-D device mesh; the worlds are split over its devices (data parallel),
-    and XLA inserts the cross-device reductions the update needs."""
+    and XLA inserts the cross-device reductions the update needs. progress: label of progress lines
+    on the CPU ('{}' filled by the traced progress_index), one per render tick at most
+    (``progress.device_report``); None: none."""
     horizon, every = env.horizon, observer.render_every
     if horizon % every:
         raise ValueError(f"horizon {horizon} must be a multiple of render_every {every}")
@@ -112,7 +115,17 @@ def collect(env, observer: Observer, nets: Networks, params: dict, norm: Normali
         (state, _), trs = jax.lax.scan(env_step, carry, jax.random.split(k_steps, every))
         return (state, observer.vis(state, k_vis, aux)), trs
 
-    (state, _), trs = jax.lax.scan(tick, (state, vis), jax.random.split(k_roll, horizon // every))
+    def tick_reported(carry, x):
+        carry, trs = tick(carry, x[0])
+        device_report(progress, (x[1] + 1) * every, horizon, carry[1].sum(), index=progress_index)
+        return carry, trs
+
+    keys = jax.random.split(k_roll, horizon // every)
+    if progress:
+        device_report(progress, 0, horizon, vis.sum(), index=progress_index)
+        (state, _), trs = jax.lax.scan(tick_reported, (state, vis), (keys, jnp.arange(horizon // every)))
+    else:
+        (state, _), trs = jax.lax.scan(tick, (state, vis), keys)
     trs = jax.tree.map(lambda x: x.reshape((horizon,) + x.shape[2:]), trs)
     return trs, state
 

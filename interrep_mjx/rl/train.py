@@ -171,9 +171,10 @@ def _finite(tree) -> jax.Array:
 
 
 def make_train(config: ml_collections.ConfigDict, env, observer: Observer, demos: Demos | None = None,
-               mesh=None) -> TrainFns:
+               mesh=None, progress: bool = False) -> TrainFns:
     """mesh: optional 1-D jax.sharding.Mesh; worlds are split over its devices (num_envs must
-    be a multiple of its size) and gradients / NPG statistics reduce across devices."""
+    be a multiple of its size) and gradients / NPG statistics reduce across devices. progress: on the
+    CPU, ``update`` says how far its rollout is ('[train] iter I: rollout step ...')."""
     cfg = config
     if mesh is not None and cfg.num_envs % mesh.size:
         raise ValueError(f"num_envs {cfg.num_envs} must be a multiple of the {mesh.size} devices")
@@ -324,7 +325,9 @@ def make_train(config: ml_collections.ConfigDict, env, observer: Observer, demos
 
     def update(runner: RunnerState):
         key, k_roll, k_upd = jax.random.split(runner.key, 3)
-        trs, _ = collect(env, observer, nets, runner.params, runner.norm, k_roll, n, aux=runner.aux, mesh=mesh)
+        trs, _ = collect(env, observer, nets, runner.params, runner.norm, k_roll, n, aux=runner.aux, mesh=mesh,
+                         progress="[train] iter {}: rollout step" if progress else None,
+                         progress_index=runner.iteration + 1)
         step = _dapg if cfg.algo == "dapg" else _ppo
         params, opt_state, norm, m = step(runner, trs, k_upd)
         metrics = {**episode_metrics(trs), **m, **std_metrics(runner.params["log_std"], num_arm)}
@@ -334,11 +337,11 @@ def make_train(config: ml_collections.ConfigDict, env, observer: Observer, demos
         runner = init(key, aux=aux)
         return jax.lax.scan(lambda r, _: update(r), runner, None, length=cfg.num_iters)
 
-    def evaluate(params, norm, key, object_ids, aux=None, starts: Starts | None = None):
+    def evaluate(params, norm, key, object_ids, aux=None, starts: Starts | None = None, progress: str | None = None):
         """Deterministic episodes (the mean action) of the given objects at random placements, or of
-        the given ``starts``: per world (success, return)."""
+        the given ``starts``: per world (success, return). progress: label of CPU progress lines."""
         trs, _ = collect(env, observer, nets, params, norm, key, object_ids.shape[0], object_ids,
-                         deterministic=True, aux=aux, starts=starts)
+                         deterministic=True, aux=aux, starts=starts, progress=progress)
         return trs.success[-1], trs.reward.sum(0)
 
     return TrainFns(init, update, train, evaluate, nets, log_std0, npg_delta)
