@@ -63,14 +63,19 @@ def test_run_records_its_physics_and_a_resume_must_match():
 
 def test_cpu_defaults_apply_only_to_flags_not_given_and_are_recorded(monkeypatch):
     cpu = train_module.run_config(train_module.parse_args(["--hand", "adroit"]))
-    assert (cpu["iters"], cpu["image_size"], cpu["checkpoint_every"]) == (2, 64, 1)
-    assert cpu["cpu_defaults"] == ["iters", "image_size", "checkpoint_every"]
-    given = train_module.run_config(train_module.parse_args(["--image_size", "224", "--iters", "5"]))
-    assert (given["iters"], given["image_size"], given["checkpoint_every"]) == (5, 224, 1)
+    assert (cpu["iters"], cpu["image_size"], cpu["checkpoint_every"], cpu["demo_candidates"]) == (2, 64, 1, 4)
+    assert cpu["object_names"] == train_module.CPU_OBJECTS.split(",")
+    assert cpu["cpu_defaults"] == ["iters", "image_size", "checkpoint_every", "demo_candidates", "object_names"]
+    given = train_module.run_config(train_module.parse_args(["--image_size", "224", "--iters", "5", "--demo_candidates",
+                                                             "8", "--objects", "embedded", "--object-names", "mug"]))
+    assert (given["iters"], given["image_size"], given["checkpoint_every"], given["object_names"]) == (5, 224, 1, ["mug"])
     assert given["cpu_defaults"] == ["checkpoint_every"]
+    allegro = train_module.run_config(train_module.parse_args(["--hand", "allegro"]))  # its protocol's 4 objects
+    assert allegro["object_names"] is None and "object_names" not in allegro["cpu_defaults"]
     monkeypatch.setattr(train_module, "gpu_expected", lambda: True)
     gpu = train_module.run_config(train_module.parse_args(["--hand", "adroit"]))
-    assert (gpu["iters"], gpu["image_size"], gpu["checkpoint_every"]) == (900, 224, 10) and "cpu_defaults" not in gpu
+    assert (gpu["iters"], gpu["image_size"], gpu["checkpoint_every"], gpu["demo_candidates"]) == (900, 224, 10, 8)
+    assert gpu["object_names"] is None and "cpu_defaults" not in gpu
 
 
 def test_a_cpu_run_reports_its_rollouts_and_saves_every_iteration(tmp_path, capsys):
@@ -79,20 +84,21 @@ def test_a_cpu_run_reports_its_rollouts_and_saves_every_iteration(tmp_path, caps
     run = tmp_path / "run"
     assert train_cli.main(["--task", "point_reach", "--num_envs", "4", "--iters", "2", "--out", str(run)]) == 2
     out = capsys.readouterr().out
-    assert "[train] CPU defaults (no GPU found; a flag given overrides them): --image_size 64, --checkpoint_every 1; " \
-           "on a GPU: --image_size 224, --checkpoint_every 10" in out
+    assert "[train] CPU defaults (no GPU found; a flag given overrides them): --image_size 64, --checkpoint_every 1, " \
+           "--demo_candidates 4; on a GPU: --image_size 224, --checkpoint_every 10, --demo_candidates 8" in out
     for it in (1, 2):
         assert f"[train] iter {it}: rollout step 5/50, " in out and f"[train] iter {it}: rollout step 50/50, " in out
         assert out.index(f"iter {it}: rollout step 50/50") < out.index(f"[train] iter {it}/2 ")
     assert sorted(int(d.name) for d in (run / "checkpoints").iterdir() if d.name.isdigit()) == [1, 2]
     assert [json.loads(line)["iteration"] for line in (run / "metrics.jsonl").read_text().splitlines()] == [1, 2]
     assert (run / "curves.png").is_file()
-    assert json.loads((run / "config.json").read_text())["cpu_defaults"] == ["image_size", "checkpoint_every"]
+    assert json.loads((run / "config.json").read_text())["cpu_defaults"] == ["image_size", "checkpoint_every",
+                                                                              "demo_candidates"]
     (run / "config.json").write_text((run / "config.json").read_text().replace('"image_size": 64', '"image_size": 32'))
     assert train_cli.main(["--task", "point_reach", "--num_envs", "4", "--iters", "3", "--out", str(run),
                            "--resume"]) == 3
     saved = json.loads((run / "config.json").read_text())
-    assert saved["image_size"] == 32 and saved["cpu_defaults"] == ["checkpoint_every"]
+    assert saved["image_size"] == 32 and saved["cpu_defaults"] == ["checkpoint_every", "demo_candidates"]
 
 
 def test_resume_reproduces_the_same_iterations(tmp_path, capsys):

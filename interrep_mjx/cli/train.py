@@ -33,8 +33,12 @@ from interrep_mjx.runs import (TASK_ENVS, TASKS_WITHOUT_DEMOS, bc_check, build, 
 # flags whose default depends on where the run is: the paper's protocol on a GPU; on a CPU (no GPU found)
 # the README's main job in about 15 min on 2 cores (docs/results.md, "CPU"). A flag given wins; a resumed
 # run keeps its own value of a flag not given
-GPU_DEFAULTS = dict(iters=900, image_size=224, checkpoint_every=10)
-CPU_DEFAULTS = dict(iters=2, image_size=64, checkpoint_every=1)
+# run keeps its own value of a flag not given. CPU_OBJECTS: embedded objects of one convex piece (or the
+# tori's four, decomposed in seconds) that the scripted search grasps; --object-names applies to a hand
+# whose protocol takes every object (Adroit), with the embedded set
+CPU_OBJECTS = "box_small,cylinder_small,sphere_medium,sphere_small,torus_medium,torus_small"
+GPU_DEFAULTS = dict(iters=900, image_size=224, checkpoint_every=10, demo_candidates=8, object_names=None)
+CPU_DEFAULTS = dict(iters=2, image_size=64, checkpoint_every=1, demo_candidates=4, object_names=CPU_OBJECTS)
 
 # train.py flags that set the run's physics: (flag, env config key)
 PHYSICS_FLAGS = (("timestep", "timestep"), ("frame_skip", "frame_skip"), ("solver_iterations", "iterations"),
@@ -42,14 +46,24 @@ PHYSICS_FLAGS = (("timestep", "timestep"), ("frame_skip", "frame_skip"), ("solve
 
 
 def _platform_help(what: str, key: str) -> str:
-    return f"{what} (default: {GPU_DEFAULTS[key]} on a GPU, {CPU_DEFAULTS[key]} on a CPU)"
+    return f"{what} (default: {_shown(GPU_DEFAULTS[key])} on a GPU, {_shown(CPU_DEFAULTS[key])} on a CPU)"
+
+
+def _shown(value) -> str:
+    return "all" if value is None else str(value)
 
 
 def cpu_defaults_line(keys: list[str]) -> str:
     """The log line of the CPU defaults a run took (``CPU_DEFAULTS`` keys), beside what a GPU takes."""
-    flags = lambda values: ", ".join(f"--{k} {values[k]}" for k in keys)
+    flags = lambda values: ", ".join(f"--{k.replace('_names', '-names')} {_shown(values[k])}" for k in keys)
     return (f"CPU defaults (no GPU found; a flag given overrides them): {flags(CPU_DEFAULTS)}; "
             f"on a GPU: {flags(GPU_DEFAULTS)}")
+
+
+def _protocol_objects(args) -> bool:
+    """Whether the hand's grasp protocol names its train objects (Allegro: 4)."""
+    from interrep_mjx.envs import default_config as default_env_config
+    return bool(default_env_config(TASK_ENVS["grasp"].format(hand=args.hand)).train_objects)
 
 
 def parse_args(argv=None) -> argparse.Namespace:
@@ -60,7 +74,8 @@ def parse_args(argv=None) -> argparse.Namespace:
     p.add_argument("--algo", default="dapg", choices=["dapg", "ppo"])
     p.add_argument("--feature", default="interrep", choices=FEATURES)
     p.add_argument("--objects", default=None, help="folder of OBJ/STL meshes, or 'embedded' (default)")
-    p.add_argument("--object-names", default=None, help="comma list: train only on these objects of --objects")
+    p.add_argument("--object-names", dest="object_names", default=None,
+                   help=_platform_help("comma list: train only on these objects of --objects", "object_names"))
     p.add_argument("--demos", default=None, help="demo .npz (default: generated, cached in the run dir)")
     p.add_argument("--no-demos", action="store_true", help="DAPG from scratch (Eq. 10): no BC, no demo term")
     p.add_argument("--encoder", default="default",
@@ -89,7 +104,8 @@ def parse_args(argv=None) -> argparse.Namespace:
     p.add_argument("--init_std", default=None,
                    help="ARM,HAND: the policy's initial exploration std on arm and hand actions "
                         "(default: the env's, Adroit/Allegro grasp 0.01,0.05; mjrl and the paper: 1,1)")
-    p.add_argument("--demo_candidates", type=int, default=8, help="scripted candidates per object")
+    p.add_argument("--demo_candidates", type=int, default=None,
+                   help=_platform_help("scripted candidates per object", "demo_candidates"))
     p.add_argument("--checkpoint_every", type=int, default=None,
                    help=_platform_help("iterations per compiled chunk, each followed by metrics, curves and a "
                                        "checkpoint", "checkpoint_every"))
@@ -106,8 +122,12 @@ def parse_args(argv=None) -> argparse.Namespace:
                    help="stop (checkpointed) after the first chunk that ends past this wall time")
     add_debug_flag(p)
     args = p.parse_args(argv)
-    args.cpu_defaults = [] if gpu_expected() else [k for k in CPU_DEFAULTS if getattr(args, k) is None]
-    for key, value in (GPU_DEFAULTS if gpu_expected() else CPU_DEFAULTS).items():
+    defaults = dict(GPU_DEFAULTS if gpu_expected() else CPU_DEFAULTS)
+    if args.objects not in (None, EMBEDDED) or not uses_objects(args.task, args.hand) or _protocol_objects(args):
+        defaults["object_names"] = None
+    args.cpu_defaults = [k for k, v in defaults.items() if getattr(args, k) is None and v is not None
+                         and not gpu_expected()]
+    for key, value in defaults.items():
         if getattr(args, key) is None:
             setattr(args, key, value)
     check_ranges(p, args, dict(num_envs=1, iters=1, checkpoint_every=1, demo_candidates=1, bc_epochs=0, num_processes=1,
@@ -241,7 +261,8 @@ def _start(args, primary: bool, log) -> Started:
             raise SystemExit(f"--resume: {run_dir} holds no run (no config.json); start it without --resume")
         saved = ck.read_config(run_dir)
         for key in args.cpu_defaults:  # the run's own value of a flag not given
-            setattr(args, key, saved.get(key, getattr(args, key)))
+            value = saved.get(key, getattr(args, key))
+            setattr(args, key, ",".join(value) if key == "object_names" and value is not None else value)
         args.cpu_defaults = [k for k in args.cpu_defaults if getattr(args, k) == CPU_DEFAULTS[k]]
         config = run_config(args)
         overridden = any(getattr(args, flag) is not None for flag, _ in PHYSICS_FLAGS)
