@@ -9,15 +9,41 @@ that want these lines (train.py, the demo CLI) ask for them; by default programs
 
 from __future__ import annotations
 
+import contextlib
 import sys
+import threading
 import time
-from typing import Callable
+from typing import Callable, Iterator
 
 EVERY_S = 20.0  # the most seconds between two lines of one stage (the first and last steps always print)
 
 
+_SAID = [time.time()]  # when the last progress line went out (``busy`` speaks after EVERY_S of silence)
+
+
 def _stderr(msg: str) -> None:
     print(msg, file=sys.stderr, flush=True)
+
+
+@contextlib.contextmanager
+def busy(label: str, log: Callable[[str], None] = _stderr, every_s: float = EVERY_S) -> Iterator[None]:
+    """While the block runs, says '<label>, 1.5 min so far' whenever no progress line went out for
+    ``every_s`` seconds: a compile (XLA takes minutes on a CPU) or a call that reports nothing."""
+    t0, done = time.time(), threading.Event()
+
+    def speak():
+        while not done.wait(1.0):
+            if time.time() - _SAID[0] >= every_s:
+                _SAID[0] = time.time()
+                log(f"{label}, {(_SAID[0] - t0) / 60:.1f} min so far")
+
+    thread = threading.Thread(target=speak, daemon=True)
+    thread.start()
+    try:
+        yield
+    finally:
+        done.set()
+        thread.join()
 
 
 class Progress:
@@ -37,7 +63,7 @@ class Progress:
         self.done = done
         if not (first or done >= self.total or now - self.said >= self.every_s):
             return
-        self.said = now
+        self.said = _SAID[0] = now
         elapsed = now - self.t0
         eta = elapsed / done * (self.total - done)
         self.log(f"{self.label} {done}/{self.total}, {elapsed / 60:.1f} min, ETA {eta / 60:.1f} min"
@@ -45,7 +71,7 @@ class Progress:
 
     def waiting(self, note: str) -> None:
         """A line while a step takes long: '<label> 3/19, 1.2 min so far, <note>'."""
-        self.said = time.time()
+        self.said = _SAID[0] = time.time()
         self.log(f"{self.label} {self.done}/{self.total}, {(self.said - self.t0) / 60:.1f} min so far, {note}")
 
 

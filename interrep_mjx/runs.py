@@ -248,9 +248,17 @@ def build(config: dict, run_dir: Path, log=print, mesh=None, progress: bool = Fa
         if len(demoset) == 0:
             raise SystemExit("no successful demonstration; use --no-demos or --algo ppo")
         log(f"demos: {len(demoset)} trajectories from {path}")
-        demos = demo_inputs(env, observer, demoset, aux, jax.random.PRNGKey(7), progress=log if progress else None)
+        with _busy("[train] demo features", log, progress):
+            demos = demo_inputs(env, observer, demoset, aux, jax.random.PRNGKey(7), progress=log if progress else None)
     fns = make_train(train_cfg, env, observer, demos, mesh=mesh, progress=progress)
     return env, observer, fns, demos, aux, encoder, train_cfg
+
+
+def _busy(label: str, log, on: bool):
+    """``progress.busy`` where on, else nothing."""
+    import contextlib
+    from interrep_mjx.progress import busy
+    return busy(label, log) if on else contextlib.nullcontext()
 
 
 def init_runners(fns, observer, env, demos, aux, seeds, bc_epochs, bc_lr, log=print, progress: bool = False):
@@ -277,7 +285,8 @@ def init_runners(fns, observer, env, demos, aux, seeds, bc_epochs, bc_lr, log=pr
                                          64, bc_lr, "[train] BC epoch" if progress else None)
         return fns.init(jax.random.fold_in(key, 2), params, norm, None), bc
 
-    runners, bc = jax.jit(jax.vmap(one))(jnp.asarray(seeds))
+    with _busy("[train] BC" if clone else "[train] policy init", log, progress):
+        runners, bc = jax.jit(jax.vmap(one))(jnp.asarray(seeds))
     if not clone:
         return runners, {}
     loss = {"bc/loss_first": float(bc[:, 0].mean()), "bc/loss_last": float(bc[:, -1].mean())}
@@ -309,7 +318,8 @@ def bc_check(fns, env, runners, demos, aux, num_envs: int, key, progress: bool =
         return fns.evaluate(r.params, r.norm, key, starts.object_id, aux, starts=starts,
                             progress="[train] BC check: rollout step" if progress else None)[0]
 
-    success = jax.vmap(run)(runners)                       # (seeds, D + num_envs)
+    with _busy("[train] BC check", print, progress):
+        success = jax.vmap(run)(runners)                   # (seeds, D + num_envs)
     n = d.object_id.shape[0]
     return {"bc/success_demo_starts": float(success[:, :n].mean()), "bc/success_random": float(success[:, n:].mean())}
 

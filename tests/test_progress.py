@@ -1,9 +1,11 @@
 """Progress lines: first step, at most one per interval, last step, ETA; compiled loops on the CPU."""
 
+import time
+
 import jax
 import jax.numpy as jnp
 
-from interrep_mjx.progress import Progress, device_report
+from interrep_mjx.progress import Progress, busy, device_report
 
 
 def test_progress_says_first_last_and_ignores_repeats():
@@ -32,3 +34,14 @@ def test_a_scan_reports_its_steps_on_the_cpu(capsys):
     lines = [line for line in capsys.readouterr().out.splitlines() if line.startswith("[x]")]
     assert lines[0].startswith("[x] iter 7: step 1/3, ") and lines[0].endswith(", sum 1")
     assert lines[-1].startswith("[x] iter 7: step 3/3, ") and len(lines) == 2
+
+
+def test_busy_speaks_only_after_a_silence():
+    lines = []
+    with busy("[x] compiling", lines.append, every_s=0.05):
+        time.sleep(1.3)
+    assert lines and lines[0].startswith("[x] compiling, 0.0 min so far")
+    quiet = []
+    with busy("[x] quick", quiet.append, every_s=60.0):
+        time.sleep(1.1)
+    assert quiet == []

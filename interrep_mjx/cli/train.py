@@ -24,6 +24,7 @@ from typing import Any, NamedTuple
 from interrep_mjx.assets import EMBEDDED, parse_names
 from interrep_mjx.cli.common import add_debug_flag, check_ranges, locked, run_cli, undo_on_failure
 from interrep_mjx.platform import enable_compilation_cache, gpu_expected, init_distributed
+from interrep_mjx.progress import busy
 from interrep_mjx.features.registry import FEATURES
 from interrep_mjx.envs.hands import HANDS
 from interrep_mjx.runs import (TASK_ENVS, TASKS_WITHOUT_DEMOS, bc_check, build, check_config, init_runners,
@@ -345,8 +346,9 @@ def _train_loop(args, started: Started, primary: bool, log, t_call: float) -> in
     while it < args.iters and not stop["flag"] and not out_of_time():
         t0 = time.time()
         n = min(chunk, args.iters - it)
-        runners, m = run_chunk(runners, aux, n)
-        m = jax.tree.map(np.asarray, process_allgather(m, tiled=True))  # (seeds, chunk), global values
+        with busy(f"[train] iteration{'s' if n > 1 else ''} {it + 1}{f'-{it + n}' if n > 1 else ''}", log):
+            runners, m = run_chunk(runners, aux, n)
+            m = jax.tree.map(np.asarray, process_allgather(m, tiled=True))  # (seeds, chunk), global values
         dt = time.time() - t0
         rows = []
         for j in range(n):

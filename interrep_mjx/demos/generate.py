@@ -10,6 +10,7 @@ that meet the env's success criterion become demonstrations.
 from __future__ import annotations
 
 import argparse
+import contextlib
 from pathlib import Path
 
 import jax
@@ -17,7 +18,7 @@ import numpy as np
 
 from interrep_mjx.demos.dataset import DemoSet, save_demos
 from interrep_mjx.demos.scripted import default_params, jit_rollout, rollouts_in_batches, sample_params
-from interrep_mjx.progress import Progress
+from interrep_mjx.progress import Progress, busy
 from interrep_mjx.runs import action_mapping_of, hand_scene_digest, physics_of
 
 
@@ -49,7 +50,8 @@ def generate_demos(env, key: jax.Array, candidates: int = 16, keep: int = 8, bat
     run = jit_rollout(env, steps, None if noise is None else tuple(map(float, noise)),
                       f"[demos] {batch} scripted rollouts, step" if verbose else None)
     progress = Progress("[demos] rollouts", len(ids), every_s=0.0) if verbose else None
-    cat = rollouts_in_batches(run, k_roll, ids, first, batch, progress=progress)
+    with busy("[demos] scripted grasp search") if verbose else contextlib.nullcontext():
+        cat = rollouts_in_batches(run, k_roll, ids, first, batch, progress=progress)
     rates = {name: float(cat["success"][ids == i].mean()) for i, name in enumerate(env.bank.names)}
     chosen = np.concatenate([np.flatnonzero(cat["success"] & (ids == i))[:keep] for i in range(n_obj)])
     meta = demo_meta(env, "scripted_grasp_search", rates, candidates, noise)
