@@ -43,7 +43,8 @@ def build_observer(env, feature: str, encoder: Encoder | None, render_every: int
 def demo_inputs(env, observer: Observer, demos: DemoSet, aux, key: jax.Array, batch: int = 256,
                 progress: Callable[[str], None] | None = None) -> Demos:
     """Flattened demo samples: pro (N, P), vis (N, V), action (N, A) with N = demos x steps.
-    progress: where a progress line goes after each batch of rendered demo images (None: nowhere)."""
+    progress: where a progress line ('demo features: images 256/320, ...') goes after each batch of
+    rendered demo images (None: nowhere)."""
     d, t = demos.f_pro.shape[:2]
     every = observer.render_every
     pro = jnp.asarray(demos.f_pro.reshape(d * t, -1))
@@ -65,7 +66,7 @@ def demo_inputs(env, observer: Observer, demos: DemoSet, aux, key: jax.Array, ba
         return observer.visual(data, oid, k, aux)
 
     out = []
-    said = Progress("[train] demo features: images", len(ids), progress, every_s=0.0) if progress else None
+    said = Progress("demo features: images", len(ids), progress, every_s=0.0) if progress else None
     for i in range(0, len(ids), batch):
         q, o = qpos[i:i + batch], ids[i:i + batch]
         pad = batch - len(o)

@@ -15,10 +15,11 @@ import threading
 import time
 from typing import Callable, Iterator
 
-EVERY_S = 20.0  # the most seconds between two lines of one stage (the first and last steps always print)
+EVERY_S = 15.0  # the least seconds between two lines of one stage (its first and last steps always print)
+SILENCE_S = 25.0  # ``busy`` speaks after this long without a line (longer than EVERY_S: not between two lines)
 
 
-_SAID = [time.time()]  # when the last progress line went out (``busy`` speaks after EVERY_S of silence)
+_SAID = [time.time()]  # when the last progress line went out (``busy`` speaks after SILENCE_S without one)
 
 
 def _stderr(msg: str) -> None:
@@ -26,7 +27,7 @@ def _stderr(msg: str) -> None:
 
 
 @contextlib.contextmanager
-def busy(label: str, log: Callable[[str], None] = _stderr, every_s: float = EVERY_S) -> Iterator[None]:
+def busy(label: str, log: Callable[[str], None] = _stderr, every_s: float = SILENCE_S) -> Iterator[None]:
     """While the block runs, says '<label>, 1.5 min so far' whenever no progress line went out for
     ``every_s`` seconds: a compile (XLA takes minutes on a CPU) or a call that reports nothing."""
     t0, done = time.time(), threading.Event()

@@ -308,17 +308,18 @@ def bc_check(fns, env, runners, demos, aux, num_envs: int, key, progress: bool =
 
     n_random = min(num_envs, BC_CHECK_WORLDS)
     ids = jnp.arange(n_random) % env.num_objects
-    placed = jax.vmap(env.reset)(jax.random.split(jax.random.fold_in(key, 1), n_random), ids)
-    xy, yaw = jax.vmap(env.placement)(placed.data.qpos)
     d = demos.starts
-    starts = Starts(jnp.concatenate([d.object_id, ids]), jnp.concatenate([d.xy, xy]), jnp.concatenate([d.yaw, yaw]))
-
-    @jax.jit
-    def run(r):
-        return fns.evaluate(r.params, r.norm, key, starts.object_id, aux, starts=starts,
-                            progress="[train] BC check: rollout step" if progress else None)[0]
-
     with _busy("[train] BC check", print, progress):
+        placed = jax.vmap(env.reset)(jax.random.split(jax.random.fold_in(key, 1), n_random), ids)
+        xy, yaw = jax.vmap(env.placement)(placed.data.qpos)
+        starts = Starts(jnp.concatenate([d.object_id, ids]), jnp.concatenate([d.xy, xy]),
+                        jnp.concatenate([d.yaw, yaw]))
+
+        @jax.jit
+        def run(r):
+            return fns.evaluate(r.params, r.norm, key, starts.object_id, aux, starts=starts,
+                                progress="[train] BC check: rollout step" if progress else None)[0]
+
         success = jax.vmap(run)(runners)                   # (seeds, D + num_envs)
     n = d.object_id.shape[0]
     return {"bc/success_demo_starts": float(success[:, :n].mean()), "bc/success_random": float(success[:, n:].mean())}

@@ -332,12 +332,12 @@ def process_objects(selected: Meshes, cfg: ml_collections.ConfigDict | None = No
 def _decompose_all(todo: Meshes, cfg: ml_collections.ConfigDict, of: int) -> None:
     """Decomposes the (name, mesh, source) items into the cache, in spawned processes (they run no
     jax, so each takes a core of its own, beside a jax process pinned to one), with a progress line
-    per object and at least every ``progress.EVERY_S`` seconds."""
+    per object and at least every ``progress.SILENCE_S`` seconds."""
     import multiprocessing
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 
     from interrep_mjx.platform import usable_cores
-    from interrep_mjx.progress import EVERY_S, Progress
+    from interrep_mjx.progress import SILENCE_S, Progress
 
     cores = usable_cores()[:len(todo)]
     _note(f"{len(todo)} of {of} objects are not in the cache ({_cache_dir(cfg)}): convex decomposition, seconds "
@@ -350,7 +350,7 @@ def _decompose_all(todo: Meshes, cfg: ml_collections.ConfigDict, of: int) -> Non
     with ProcessPoolExecutor(len(cores), mp_context=ctx, initializer=_take_core, initargs=(free,)) as pool:
         pending = {pool.submit(_decompose_one, item, cfg): item[2] or item[0] for item in todo}
         while pending:
-            done, _ = wait(pending, timeout=EVERY_S, return_when=FIRST_COMPLETED)
+            done, _ = wait(pending, timeout=SILENCE_S, return_when=FIRST_COMPLETED)
             for future in done:
                 del pending[future]
                 progress(progress.done + 1, future.result())

@@ -346,7 +346,7 @@ def _train_loop(args, started: Started, primary: bool, log, t_call: float) -> in
     while it < args.iters and not stop["flag"] and not out_of_time():
         t0 = time.time()
         n = min(chunk, args.iters - it)
-        with busy(f"[train] iteration{'s' if n > 1 else ''} {it + 1}{f'-{it + n}' if n > 1 else ''}", log):
+        with busy(f"iteration{'s' if n > 1 else ''} {it + 1}{f'-{it + n}' if n > 1 else ''}", log):
             runners, m = run_chunk(runners, aux, n)
             m = jax.tree.map(np.asarray, process_allgather(m, tiled=True))  # (seeds, chunk), global values
         dt = time.time() - t0
