@@ -79,6 +79,13 @@ class Progress:
 _RUNNING: dict[str, Progress] = {}  # the stages that compiled programs report, by label
 
 
+def reports_on_device(label: str | None) -> bool:
+    """Whether a compiled loop given this progress label reports (a label, on the CPU; decided at
+    trace time): elsewhere the loop is traced exactly as without one."""
+    import jax
+    return bool(label) and jax.default_backend() == "cpu"
+
+
 def device_report(label: str, done, total: int, value, value_name: str | None = None, index=None) -> None:
     """Inside a jitted program: step ``done`` (a traced int) of ``total`` is complete. done == 0 starts
     the stage's clock. ``value`` (a traced scalar computed by the step) orders the line after that
@@ -86,7 +93,7 @@ def device_report(label: str, done, total: int, value, value_name: str | None = 
     only (elsewhere this adds nothing to the program); process 0 prints."""
     import jax
 
-    if jax.default_backend() != "cpu":
+    if not reports_on_device(label):
         return
 
     def host(done, value, index):

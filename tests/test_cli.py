@@ -68,7 +68,8 @@ def test_cpu_defaults_apply_only_to_flags_not_given_and_are_recorded(monkeypatch
     assert cpu["cpu_defaults"] == ["iters", "image_size", "checkpoint_every", "demo_candidates", "object_names"]
     given = train_module.run_config(train_module.parse_args(["--image_size", "224", "--iters", "5", "--demo_candidates",
                                                              "8", "--objects", "embedded", "--object-names", "mug"]))
-    assert (given["iters"], given["image_size"], given["checkpoint_every"], given["object_names"]) == (5, 224, 1, ["mug"])
+    assert (given["iters"], given["image_size"], given["checkpoint_every"]) == (5, 224, 1)
+    assert given["object_names"] == ["mug"]
     assert given["cpu_defaults"] == ["checkpoint_every"]
     allegro = train_module.run_config(train_module.parse_args(["--hand", "allegro"]))  # its protocol's 4 objects
     assert allegro["object_names"] is None and "object_names" not in allegro["cpu_defaults"]

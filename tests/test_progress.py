@@ -5,7 +5,7 @@ import time
 import jax
 import jax.numpy as jnp
 
-from interrep_mjx.progress import Progress, busy, device_report
+from interrep_mjx.progress import Progress, busy, device_report, reports_on_device
 
 
 def test_progress_says_first_last_and_ignores_repeats():
@@ -29,6 +29,7 @@ def test_a_scan_reports_its_steps_on_the_cpu(capsys):
         device_report("[x] iter {}: step", 0, 3, x, index=jnp.int32(7))
         return jax.lax.scan(body, x, jnp.arange(3))[1]
 
+    assert reports_on_device("[x]") and not reports_on_device(None)  # on this CPU
     out = jax.jit(jax.vmap(run))(jnp.zeros(2))  # two seeds: each step is said once
     assert out.shape == (2, 3)
     lines = [line for line in capsys.readouterr().out.splitlines() if line.startswith("[x]")]

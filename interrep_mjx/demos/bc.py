@@ -11,7 +11,7 @@ import jax
 import jax.numpy as jnp
 import optax
 
-from interrep_mjx.progress import device_report
+from interrep_mjx.progress import device_report, reports_on_device
 from interrep_mjx.rl.networks import Networks, Normalizer, action_dist
 from interrep_mjx.rl.train import Demos
 
@@ -51,10 +51,10 @@ def behaviour_clone(nets: Networks, params: dict, norm: Normalizer, demos: Demos
         device_report(progress, x[1] + 1, epochs, l, "loss")
         return carry, l
 
-    keys = jax.random.split(key, epochs)
-    if progress:
+    keys, start = jax.random.split(key, epochs), (trainable, opt.init(trainable))
+    if reports_on_device(progress):
         device_report(progress, 0, epochs, demos.action[0, 0])
-        (trainable, _), losses = jax.lax.scan(epoch_reported, (trainable, opt.init(trainable)), (keys, jnp.arange(epochs)))
+        (trainable, _), losses = jax.lax.scan(epoch_reported, start, (keys, jnp.arange(epochs)))
     else:
-        (trainable, _), losses = jax.lax.scan(epoch, (trainable, opt.init(trainable)), keys)
+        (trainable, _), losses = jax.lax.scan(epoch, start, keys)
     return {**params, **trainable}, losses

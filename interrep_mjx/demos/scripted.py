@@ -27,7 +27,7 @@ from interrep_mjx.demos.kinematics import servo_ctrl, solve_site_ik
 from interrep_mjx.envs.base import State
 from interrep_mjx.envs.grasp import GraspEnv
 from interrep_mjx.envs.hands import HANDS
-from interrep_mjx.progress import device_report
+from interrep_mjx.progress import device_report, reports_on_device
 
 
 @struct.dataclass
@@ -203,7 +203,7 @@ def rollout(env: GraspEnv, script: ScriptedGrasp, rng: jax.Array, object_ids: ja
         return carry, out
 
     keys = jax.random.split(k_noise, steps)
-    if progress:
+    if reports_on_device(progress):
         device_report(progress, 0, steps, state.reward.mean())
         (state, _), traj = jax.lax.scan(body_reported, (state, plan), (keys, jnp.arange(steps)))
     else:

@@ -14,7 +14,7 @@ from typing import Callable, NamedTuple
 import jax
 import jax.numpy as jnp
 
-from interrep_mjx.progress import device_report
+from interrep_mjx.progress import device_report, reports_on_device
 from interrep_mjx.rl.networks import Networks, Normalizer, action_dist, log_prob
 
 
@@ -121,7 +121,7 @@ def collect(env, observer: Observer, nets: Networks, params: dict, norm: Normali
         return carry, trs
 
     keys = jax.random.split(k_roll, horizon // every)
-    if progress:
+    if reports_on_device(progress):
         device_report(progress, 0, horizon, vis.sum(), index=progress_index)
         (state, _), trs = jax.lax.scan(tick_reported, (state, vis), (keys, jnp.arange(horizon // every)))
     else:
