@@ -29,12 +29,12 @@ def _stderr(msg: str) -> None:
 @contextlib.contextmanager
 def busy(label: str, log: Callable[[str], None] = _stderr, every_s: float = SILENCE_S) -> Iterator[None]:
     """While the block runs, says '<label>, 1.5 min so far' whenever no progress line went out for
-    ``every_s`` seconds: a compile (XLA takes minutes on a CPU) or a call that reports nothing."""
+    ``every_s`` seconds of it: a compile (XLA takes minutes on a CPU) or a call that reports nothing."""
     t0, done = time.time(), threading.Event()
 
     def speak():
         while not done.wait(1.0):
-            if time.time() - _SAID[0] >= every_s:
+            if time.time() - max(_SAID[0], t0) >= every_s:
                 _SAID[0] = time.time()
                 log(f"{label}, {(_SAID[0] - t0) / 60:.1f} min so far")
 

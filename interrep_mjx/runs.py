@@ -248,7 +248,7 @@ def build(config: dict, run_dir: Path, log=print, mesh=None, progress: bool = Fa
         if len(demoset) == 0:
             raise SystemExit("no successful demonstration; use --no-demos or --algo ppo")
         log(f"demos: {len(demoset)} trajectories from {path}")
-        with _busy("[train] demo features", log, progress):
+        with _busy("demo features", log, progress):
             demos = demo_inputs(env, observer, demoset, aux, jax.random.PRNGKey(7), progress=log if progress else None)
     fns = make_train(train_cfg, env, observer, demos, mesh=mesh, progress=progress)
     return env, observer, fns, demos, aux, encoder, train_cfg
@@ -285,7 +285,7 @@ def init_runners(fns, observer, env, demos, aux, seeds, bc_epochs, bc_lr, log=pr
                                          64, bc_lr, "[train] BC epoch" if progress else None)
         return fns.init(jax.random.fold_in(key, 2), params, norm, None), bc
 
-    with _busy("[train] BC" if clone else "[train] policy init", log, progress):
+    with _busy("BC" if clone else "policy init", log, progress):
         runners, bc = jax.jit(jax.vmap(one))(jnp.asarray(seeds))
     if not clone:
         return runners, {}
