@@ -33,7 +33,6 @@ from interrep_mjx.runs import (TASK_ENVS, TASKS_WITHOUT_DEMOS, bc_check, build, 
 
 # flags whose default depends on where the run is: the paper's protocol on a GPU; on a CPU (no GPU found)
 # the README's main job in about 15 min on 2 cores (docs/results.md, "CPU"). A flag given wins; a resumed
-# run keeps its own value of a flag not given
 # run keeps its own value of a flag not given. CPU_OBJECTS: embedded objects of one convex piece (or the
 # tori's four, decomposed in seconds) that the scripted search grasps; --object-names applies to a hand
 # whose protocol takes every object (Adroit), with the embedded set
