@@ -107,3 +107,25 @@ def device_report(label: str, done, total: int, value, value_name: str | None = 
         _RUNNING[name](int(done), f"{value_name} {float(value):.4g}" if value_name else "")
 
     jax.debug.callback(host, done, value, index)
+
+
+def scan(f, init, xs, label: str | None, value: Callable, per_step: int = 1, value_name: str | None = None,
+         index=None):
+    """``jax.lax.scan(f, init, xs)`` that, where ``reports_on_device(label)``, reports step k of the
+    scan as ``k * per_step`` done of ``len(xs) * per_step``, its line ordered after the step by
+    ``value(carry, y)`` (a traced scalar; value_name shows it). Elsewhere it is the plain scan."""
+    import jax
+    import jax.numpy as jnp
+
+    if not reports_on_device(label):
+        return jax.lax.scan(f, init, xs)
+    length = jax.tree.leaves(xs)[0].shape[0]
+    total = length * per_step
+
+    def reported(carry, x):
+        carry, y = f(carry, x[0])
+        device_report(label, (x[1] + 1) * per_step, total, value(carry, y), value_name, index)
+        return carry, y
+
+    device_report(label, 0, total, jax.tree.leaves(init)[0].ravel()[0], index=index)
+    return jax.lax.scan(reported, init, (xs, jnp.arange(length)))

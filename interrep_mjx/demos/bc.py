@@ -11,7 +11,7 @@ import jax
 import jax.numpy as jnp
 import optax
 
-from interrep_mjx.progress import device_report, reports_on_device
+from interrep_mjx.progress import scan as scan_reported
 from interrep_mjx.rl.networks import Networks, Normalizer, action_dist
 from interrep_mjx.rl.train import Demos
 
@@ -25,7 +25,7 @@ def behaviour_clone(nets: Networks, params: dict, norm: Normalizer, demos: Demos
                     epochs: int = 200, batch: int = 64, lr: float = 1e-5, progress: str | None = None
                     ) -> tuple[dict, jax.Array]:
     """Returns (params with trained 'proj' and 'pi', per-epoch mean loss (epochs,)). Jittable.
-    progress: label of progress lines with the loss, on the CPU (``progress.device_report``)."""
+    progress: label of progress lines with the loss, on the CPU (``progress.scan``)."""
     n = demos.pro.shape[0]
     steps = max(n // batch, 1)
     opt = optax.adam(lr)
@@ -46,15 +46,6 @@ def behaviour_clone(nets: Networks, params: dict, norm: Normalizer, demos: Demos
         (tr, st), ls = jax.lax.scan(mb, (tr, st), perm)
         return (tr, st), ls.mean()
 
-    def epoch_reported(carry, x):
-        carry, l = epoch(carry, x[0])
-        device_report(progress, x[1] + 1, epochs, l, "loss")
-        return carry, l
-
-    keys, start = jax.random.split(key, epochs), (trainable, opt.init(trainable))
-    if reports_on_device(progress):
-        device_report(progress, 0, epochs, demos.action[0, 0])
-        (trainable, _), losses = jax.lax.scan(epoch_reported, start, (keys, jnp.arange(epochs)))
-    else:
-        (trainable, _), losses = jax.lax.scan(epoch, start, keys)
+    (trainable, _), losses = scan_reported(epoch, (trainable, opt.init(trainable)), jax.random.split(key, epochs),
+                                           progress, lambda _, loss: loss, value_name="loss")
     return {**params, **trainable}, losses

@@ -27,7 +27,7 @@ from interrep_mjx.demos.kinematics import servo_ctrl, solve_site_ik
 from interrep_mjx.envs.base import State
 from interrep_mjx.envs.grasp import GraspEnv
 from interrep_mjx.envs.hands import HANDS
-from interrep_mjx.progress import device_report, reports_on_device
+from interrep_mjx.progress import scan as scan_reported
 
 
 @struct.dataclass
@@ -175,7 +175,7 @@ def rollout(env: GraspEnv, script: ScriptedGrasp, rng: jax.Array, object_ids: ja
     the states a noisy policy reaches, 'action' stays the script's clean action, its label there).
     The script's actions are absolute targets; 'action' is in the env's mapping (env.action_toward)
     and the noise is added to the target (with arm_action "delta" it does not accumulate).
-    progress: label of progress lines on the CPU (``progress.device_report``); None: none.
+    progress: label of progress lines on the CPU (``progress.scan``); None: none.
 
     Returns (final State (B, ...), per-step trajectory dict of (T, B, ...) arrays:
     'qpos', 'f_pro', 'state', 'action', 'reward', 'success', 'lift' (the object's height above its start, m))."""
@@ -197,17 +197,8 @@ def rollout(env: GraspEnv, script: ScriptedGrasp, rng: jax.Array, object_ids: ja
                    reward=nxt.reward, success=nxt.metrics["success"], lift=nxt.metrics["lift_height"])
         return (nxt, sc), out
 
-    def body_reported(carry, x):
-        carry, out = body(carry, x[0])
-        device_report(progress, x[1] + 1, steps, out["reward"].mean())
-        return carry, out
-
-    keys = jax.random.split(k_noise, steps)
-    if reports_on_device(progress):
-        device_report(progress, 0, steps, state.reward.mean())
-        (state, _), traj = jax.lax.scan(body_reported, (state, plan), (keys, jnp.arange(steps)))
-    else:
-        (state, _), traj = jax.lax.scan(body, (state, plan), keys)
+    (state, _), traj = scan_reported(body, (state, plan), jax.random.split(k_noise, steps), progress,
+                                     lambda _, out: out["reward"].mean())
     return state, traj
 
 

@@ -14,7 +14,7 @@ from typing import Callable, NamedTuple
 import jax
 import jax.numpy as jnp
 
-from interrep_mjx.progress import device_report, reports_on_device
+from interrep_mjx.progress import scan as scan_reported
 from interrep_mjx.rl.networks import Networks, Normalizer, action_dist, log_prob
 
 
@@ -81,7 +81,7 @@ def collect(env, observer: Observer, nets: Networks, params: dict, norm: Normali
     mesh: optional 1-D device mesh; the worlds are split over its devices (data parallel),
     and XLA inserts the cross-device reductions the update needs. progress: label of progress lines
     on the CPU ('{}' filled by the traced progress_index), one per render tick at most
-    (``progress.device_report``); None: none."""
+    (``progress.scan``); None: none."""
     horizon, every = env.horizon, observer.render_every
     if horizon % every:
         raise ValueError(f"horizon {horizon} must be a multiple of render_every {every}")
@@ -115,17 +115,8 @@ def collect(env, observer: Observer, nets: Networks, params: dict, norm: Normali
         (state, _), trs = jax.lax.scan(env_step, carry, jax.random.split(k_steps, every))
         return (state, observer.vis(state, k_vis, aux)), trs
 
-    def tick_reported(carry, x):
-        carry, trs = tick(carry, x[0])
-        device_report(progress, (x[1] + 1) * every, horizon, carry[1].sum(), index=progress_index)
-        return carry, trs
-
-    keys = jax.random.split(k_roll, horizon // every)
-    if reports_on_device(progress):
-        device_report(progress, 0, horizon, vis.sum(), index=progress_index)
-        (state, _), trs = jax.lax.scan(tick_reported, (state, vis), (keys, jnp.arange(horizon // every)))
-    else:
-        (state, _), trs = jax.lax.scan(tick, (state, vis), keys)
+    (state, _), trs = scan_reported(tick, (state, vis), jax.random.split(k_roll, horizon // every), progress,
+                                    lambda carry, _: carry[1].sum(), per_step=every, index=progress_index)
     trs = jax.tree.map(lambda x: x.reshape((horizon,) + x.shape[2:]), trs)
     return trs, state
 
