@@ -2,11 +2,15 @@
 
   python benchmarks/clone.py --demos benchmarks/results/learning/demos.npz --out benchmarks/results/learning/clone_cpu.json
   python benchmarks/clone.py --demos D.npz --bc 1e-5:200,1e-3:300 --noise 0:0,0.01:0.05,0.03:0.1 --feature state
+  python benchmarks/clone.py --demos D.npz --feature interrep --encoder random --image_size 64 --no-replay \
+      --bc 1e-3:300,1e-3:300:wd=0.1,1e-3:300:noise=0.5
 
 For every noise level (std of Gaussian noise on the arm and hand actions, in [-1, 1] action units):
 * replay: the demos' recorded actions, open loop, from each demo's own start (object, placement, yaw);
-* clone: for every BC setting (lr:epochs, batch 64), a policy cloned on the demos with the given feature,
-  then run closed loop from the same starts, its mean action plus the noise.
+* clone: for every BC setting (lr:epochs[:wd=W][:noise=S], batch 64: Adam's rate, epochs, AdamW's weight
+  decay, Gaussian noise on f_vis in normaliser stds), a policy cloned on the demos with the given feature
+  (visual ones rendered and encoded as the rollouts do), then run closed loop from the same starts, its mean
+  action plus the noise.
 Success is the env's criterion. The object set is the demos' objects, the env's arm action mapping
 the demos' (meta "action_mapping", absolute where not recorded). One CPU core or one GPU.
 """
@@ -27,24 +31,42 @@ from interrep_mjx.assets import load_objects
 from interrep_mjx.demos.bc import behaviour_clone
 from interrep_mjx.demos.dataset import load_demos, remap_objects
 from interrep_mjx.envs import make_env
+from interrep_mjx.features import uses_vision
 from interrep_mjx.pipeline import build_observer, demo_inputs, demo_starts
 from interrep_mjx.rl import Normalizer, make_networks
 from interrep_mjx.rl.networks import action_dist, init_params
 from interrep_mjx.rl.rollout import collect
+from interrep_mjx.vision import make_encoder
 
 
 def _pairs(text: str) -> list[tuple[float, float]]:
     return [tuple(float(v) for v in item.split(":")) for item in text.split(",") if item]
 
 
-def clone_rollout(env, observer, nets, norm, starts):
+def _bc_settings(text: str) -> list[dict]:
+    """'1e-3:300,1e-3:300:wd=0.1:noise=0.5' -> [{lr, epochs, weight_decay, vis_noise}, ...]."""
+    names = {"wd": "weight_decay", "noise": "vis_noise"}
+    out = []
+    for item in filter(None, text.split(",")):
+        lr, epochs, *extra = item.split(":")
+        row = dict(lr=float(lr), epochs=int(epochs), weight_decay=0.0, vis_noise=0.0)
+        for kv in extra:
+            k, _, v = kv.partition("=")
+            if k not in names:
+                raise SystemExit(f"--bc: unknown setting {k!r} in {item!r} (have {', '.join(names)})")
+            row[names[k]] = float(v)
+        out.append(row)
+    return out
+
+
+def clone_rollout(env, observer, nets, norm, starts, aux=None):
     """(params, std (A,), key) -> success rate of a policy's episodes from ``starts``: its mean action
     plus noise of that std (the mean alone where std is 0). Two compiled programs serve every policy."""
     @functools.partial(jax.jit, static_argnames="noisy")
     def run(params, std, key, noisy):
         p = {**params, "log_std": jnp.log(jnp.maximum(std, 1e-6))}
         trs, _ = collect(env, observer, nets, p, norm, key, starts.object_id.shape[0], deterministic=not noisy,
-                         starts=starts)
+                         starts=starts, aux=aux)
         return trs.success[-1].mean()
     return lambda params, std, key: run(params, std, key, noisy=bool(std.max() > 0))
 
@@ -52,8 +74,11 @@ def clone_rollout(env, observer, nets, norm, starts):
 def main(argv=None) -> dict:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--demos", required=True)
-    p.add_argument("--feature", default="state", help="the clone's inputs (state or proprio: no encoder here)")
-    p.add_argument("--bc", default="1e-5:200,1e-3:300", help="BC settings lr:epochs, comma list ('' for none)")
+    p.add_argument("--feature", default="state", help="the clone's inputs (any train.py --feature)")
+    p.add_argument("--encoder", default="random", help="visual features: 'random' or a weights file (train.py's)")
+    p.add_argument("--image_size", type=int, default=224, help="visual features: rendered image side, px")
+    p.add_argument("--bc", default="1e-5:200,1e-3:300",
+                   help="BC settings lr:epochs[:wd=W][:noise=S], comma list ('' for none)")
     p.add_argument("--noise", default="0:0,0.01:0.05,0.03:0.1", help="noise levels arm:hand, comma list")
     p.add_argument("--repeats", type=int, default=3, help="noise draws per noisy level")
     p.add_argument("--no-replay", action="store_true")
@@ -92,27 +117,34 @@ def main(argv=None) -> dict:
             out["replay"][f"{arm}:{hand}"] = rate = draws(replay, arm, hand)
             print(f"replay, noise {arm}/{hand}: success {100 * rate:.1f} %", flush=True)
 
-    observer, _ = build_observer(env, args.feature, None)
-    samples = demo_inputs(env, observer, demos, None, jax.random.PRNGKey(7))
+    encoder = None
+    if uses_vision(args.feature):
+        encoder = make_encoder("vit_s16", None if args.encoder == "random" else args.encoder,
+                               image_size=args.image_size)
+        out.update(encoder=encoder.source, image_size=args.image_size)
+    aux = None if encoder is None else encoder.variables
+    observer, _ = build_observer(env, args.feature, encoder)
+    samples = demo_inputs(env, observer, demos, aux, jax.random.PRNGKey(7))
     nets = make_networks(env.action_size)
     norm = Normalizer.fit(samples.pro, samples.vis)
-    run = clone_rollout(env, observer, nets, norm, starts)
-    for lr, epochs in _pairs(args.bc):
+    run = clone_rollout(env, observer, nets, norm, starts, aux)
+    for setting, text in zip(_bc_settings(args.bc), filter(None, args.bc.split(","))):
         t0 = time.time()
         p0 = init_params(nets, jax.random.PRNGKey(0), observer.pro_dim, observer.vis_dim, env.action_size)
-        params, losses = jax.jit(lambda p: behaviour_clone(nets, p, norm, samples, jax.random.PRNGKey(1),
-                                                           int(epochs), 64, lr))(p0)
+        params, losses = jax.jit(lambda p: behaviour_clone(
+            nets, p, norm, samples, jax.random.PRNGKey(1), setting["epochs"], 64, setting["lr"],
+            weight_decay=setting["weight_decay"], vis_noise=setting["vis_noise"]))(p0)
         mean, _ = action_dist(nets, params, norm, samples.pro, samples.vis)
         err = np.asarray(mean - samples.action)
-        row = dict(lr=lr, epochs=int(epochs), loss_first=float(losses[0]), loss_last=float(losses[-1]),
+        row = dict(setting, loss_first=float(losses[0]), loss_last=float(losses[-1]),
                    rms_arm=float(np.sqrt((err[:, :env.num_arm] ** 2).mean())),
                    rms_hand=float(np.sqrt((err[:, env.num_arm:] ** 2).mean())), bc_s=time.time() - t0, success={})
 
         for arm, hand in noises:
             row["success"][f"{arm}:{hand}"] = rate = draws(functools.partial(run, params), arm, hand)
-            print(f"clone lr {lr} x {int(epochs)} epochs (rms arm {row['rms_arm']:.4f}, hand {row['rms_hand']:.4f}), "
+            print(f"clone {text} (rms arm {row['rms_arm']:.4f}, hand {row['rms_hand']:.4f}), "
                   f"noise {arm}/{hand}: success {100 * rate:.1f} %", flush=True)
-        out["clone"][f"{lr}:{int(epochs)}"] = row
+        out["clone"][text] = row
     path = Path(args.out) if args.out else _common.RESULTS / f"clone_{_common.tag(out['device'])}.json"
     _common.write_json(path.name, out, path.parent)
     return out

@@ -195,3 +195,34 @@ def test_explained_variance():
     y = jax.random.normal(jax.random.PRNGKey(0), (1000,))
     assert abs(float(explained_variance(y, y)) - 1.0) < 1e-6
     assert abs(float(explained_variance(jnp.full_like(y, y.mean()), y))) < 1e-6
+
+
+def test_bc_regularisers_shrink_weights_and_the_clones_use_of_feature_noise():
+    """The actions depend on f_pro only; f_vis is a per-sample random code that a clone can memorise.
+    Weight decay shrinks the weights; noise on f_vis during BC makes the clone less sensitive to f_vis."""
+    from interrep_mjx.demos.bc import behaviour_clone
+    from interrep_mjx.rl.networks import Normalizer, action_dist
+
+    kp, kv, kw = jax.random.split(jax.random.PRNGKey(0), 3)
+    pro = jax.random.normal(kp, (256, 4))
+    vis = jax.random.normal(kv, (256, 16))
+    action = jnp.tanh(pro @ jax.random.normal(kw, (4, 3)))
+    demos = Demos(pro, vis, action)
+    nets = make_networks(3, hidden=(64, 64), width=32)
+    p0 = init_params(nets, jax.random.PRNGKey(1), 4, 16, 3)
+    norm = Normalizer.fit(pro, vis)
+
+    def clone(**kw):
+        return jax.jit(lambda p: behaviour_clone(nets, p, norm, demos, jax.random.PRNGKey(2), 40, 32, 3e-3, **kw))(p0)
+
+    plain, loss_plain = clone()
+    decayed, _ = clone(weight_decay=0.5)
+    noisy, loss_noisy = clone(vis_noise=1.0)
+    assert loss_plain[-1] < 0.3 * loss_plain[0] and loss_noisy[-1] < 0.5 * loss_noisy[0]
+    size = lambda p: float(jnp.sum(ravel_pytree({"proj": p["proj"], "pi": p["pi"]})[0] ** 2))
+    assert size(decayed) < 0.8 * size(plain), (size(decayed), size(plain))
+
+    shifted = vis + 0.5 * jax.random.normal(jax.random.PRNGKey(3), vis.shape)
+    sensitivity = lambda p: float(jnp.abs(action_dist(nets, p, norm, pro, shifted)[0]
+                                          - action_dist(nets, p, norm, pro, vis)[0]).mean())
+    assert sensitivity(noisy) < 0.6 * sensitivity(plain), (sensitivity(noisy), sensitivity(plain))

@@ -22,28 +22,34 @@ def bc_loss(nets: Networks, params: dict, norm: Normalizer, pro, vis, action) ->
 
 
 def behaviour_clone(nets: Networks, params: dict, norm: Normalizer, demos: Demos, key: jax.Array,
-                    epochs: int = 200, batch: int = 64, lr: float = 1e-5, progress: str | None = None
-                    ) -> tuple[dict, jax.Array]:
+                    epochs: int = 200, batch: int = 64, lr: float = 1e-5, progress: str | None = None,
+                    weight_decay: float = 0.0, vis_noise: float = 0.0) -> tuple[dict, jax.Array]:
     """Returns (params with trained 'proj' and 'pi', per-epoch mean loss (epochs,)). Jittable.
-    progress: label of progress lines with the loss, on the CPU (``progress.scan``)."""
+    progress: label of progress lines with the loss, on the CPU (``progress.scan``).
+    Regularisers, both off by default: weight_decay (AdamW's decoupled decay, per step, times lr);
+    vis_noise: Gaussian noise on f_vis of every minibatch, std in units of the normaliser's std (the
+    clone then cannot key its actions on feature differences smaller than that)."""
     n = demos.pro.shape[0]
     steps = max(n // batch, 1)
-    opt = optax.adam(lr)
+    opt = optax.adamw(lr, weight_decay=weight_decay) if weight_decay else optax.adam(lr)
     trainable = {"proj": params["proj"], "pi": params["pi"]}
 
-    def loss(tr, idx):
-        return bc_loss(nets, {**params, **tr}, norm, demos.pro[idx], demos.vis[idx], demos.action[idx])
+    def loss(tr, idx, k):
+        vis = demos.vis[idx]
+        if vis_noise:
+            vis = vis + vis_noise * norm.vis_std * jax.random.normal(k, vis.shape, vis.dtype)
+        return bc_loss(nets, {**params, **tr}, norm, demos.pro[idx], vis, demos.action[idx])
 
     def epoch(carry, k):
         tr, st = carry
         perm = jax.random.permutation(k, n)[: steps * batch].reshape(steps, -1)
 
-        def mb(carry, idx):
+        def mb(carry, x):
             tr, st = carry
-            l, g = jax.value_and_grad(loss)(tr, idx)
+            l, g = jax.value_and_grad(loss)(tr, *x)
             upd, st = opt.update(g, st, tr)
             return (optax.apply_updates(tr, upd), st), l
-        (tr, st), ls = jax.lax.scan(mb, (tr, st), perm)
+        (tr, st), ls = jax.lax.scan(mb, (tr, st), (perm, jax.random.split(jax.random.fold_in(k, 1), steps)))
         return (tr, st), ls.mean()
 
     (trainable, _), losses = scan_reported(epoch, (trainable, opt.init(trainable)), jax.random.split(key, epochs),
