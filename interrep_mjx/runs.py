@@ -261,10 +261,12 @@ def _busy(label: str, log, on: bool):
     return busy(label, log) if on else contextlib.nullcontext()
 
 
-def init_runners(fns, observer, env, demos, aux, seeds, bc_epochs, bc_lr, log=print, progress: bool = False):
+def init_runners(fns, observer, env, demos, aux, seeds, bc_epochs, bc_lr, log=print, progress: bool = False,
+                 **regularisers):
     """(runner states of every seed (seeds, ...), BC losses {bc/loss_first, bc/loss_last} or {}): fresh
     policy and value nets, the observation normaliser fitted to the demos (if any), then bc_epochs of
-    behaviour cloning (0: none; progress: its progress lines on the CPU)."""
+    behaviour cloning (0: none; progress: its progress lines on the CPU; regularisers: weight_decay,
+    vis_noise of ``behaviour_clone``)."""
     import jax
     import jax.numpy as jnp
     from interrep_mjx.demos.bc import behaviour_clone
@@ -282,7 +284,7 @@ def init_runners(fns, observer, env, demos, aux, seeds, bc_epochs, bc_lr, log=pr
             norm = Normalizer.fit(demos.pro, demos.vis)
         if clone:
             params, bc = behaviour_clone(fns.nets, params, norm, demos, jax.random.fold_in(key, 1), bc_epochs,
-                                         64, bc_lr, "[train] BC epoch" if progress else None)
+                                         64, bc_lr, "[train] BC epoch" if progress else None, **regularisers)
         return fns.init(jax.random.fold_in(key, 2), params, norm, None), bc
 
     with _busy("BC" if clone else "policy init", log, progress):

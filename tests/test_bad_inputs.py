@@ -74,6 +74,8 @@ def demo_file(path: Path, env, hand: str = "adroit", objects=("box_small",), siz
     (["--checkpoint_every", "0"], 2, ["--checkpoint_every must be >= 1"]),
     (["--demo_candidates", "0"], 2, ["--demo_candidates must be >= 1"]),
     (["--bc_lr", "nan"], 2, ["--bc_lr must be > 0, got nan"]),
+    (["--bc_vis_noise", "nan"], 2, ["--bc_vis_noise must be >= 0, got nan"]),
+    (["--bc_weight_decay", "-0.1"], 2, ["--bc_weight_decay must be >= 0, got -0.1"]),
     (["--timestep", "nan"], 2, ["--timestep must be > 0"]),
     (["--init_std", "0.1,nan"], 2, ["--init_std must be two positive numbers"]),
     (["--image_size", "0"], 2, ["--image_size must be a positive multiple of 16"]),

@@ -66,10 +66,10 @@ def add_debug_flag(parser: argparse.ArgumentParser) -> None:
 def check_ranges(parser: argparse.ArgumentParser, args: argparse.Namespace, at_least: dict[str, int],
                  positive: tuple[str, ...] = (), multiple_of: dict[str, int] | None = None) -> None:
     """parser.error (exit code 2) for a flag below its minimum (at_least), not > 0 (positive; NaN
-    included) or not a positive multiple (multiple_of); flags that are None are left alone."""
+    included, in both) or not a positive multiple (multiple_of); flags that are None are left alone."""
     given = lambda flags: [(f, getattr(args, f)) for f in flags if getattr(args, f) is not None]
     for flag, value in given(at_least):
-        if value < at_least[flag]:
+        if not value >= at_least[flag]:
             parser.error(f"--{flag} must be >= {at_least[flag]}, got {value}")
     for flag, value in given(positive):
         if not value > 0:

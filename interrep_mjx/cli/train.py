@@ -98,6 +98,9 @@ def parse_args(argv=None) -> argparse.Namespace:
     p.add_argument("--bc_epochs", type=int, default=300,
                    help="behaviour-cloning epochs (paper: 200 at lr 1e-5, which underfits: docs/design-choices.md)")
     p.add_argument("--bc_lr", type=float, default=1e-3)
+    p.add_argument("--bc_weight_decay", type=float, default=0.0, help="BC: AdamW's weight decay (0: Adam)")
+    p.add_argument("--bc_vis_noise", type=float, default=0.0,
+                   help="BC: Gaussian noise on f_vis, in the normaliser's stds (0: none)")
     p.add_argument("--set", action="append", default=[], metavar="env.KEY=VALUE|train.KEY=VALUE",
                    help="override one entry of the env's or the trainer's config (repeatable), e.g. "
                         "--set env.dist_clip=0.5 --set train.npg_delta=0.1; recorded in the run")
@@ -131,7 +134,7 @@ def parse_args(argv=None) -> argparse.Namespace:
         if getattr(args, key) is None:
             setattr(args, key, value)
     check_ranges(p, args, dict(num_envs=1, iters=1, checkpoint_every=1, demo_candidates=1, bc_epochs=0, num_processes=1,
-                               devices=1, frame_skip=1, solver_iterations=1, ls_iterations=1),
+                               devices=1, bc_weight_decay=0, bc_vis_noise=0, frame_skip=1, solver_iterations=1, ls_iterations=1),
                  ("bc_lr", "max_minutes", "timestep"), dict(image_size=16))
     if args.objects and args.objects != EMBEDDED and not Path(args.objects).is_dir():
         p.error(f"--objects: no such folder: {args.objects}")
@@ -193,6 +196,7 @@ def run_config(args) -> dict:
                 demos=args.demos, no_demos=args.no_demos, encoder=args.encoder, encoder_kind=args.encoder_kind,
                 iters=args.iters, num_envs=args.num_envs, seeds=args.seed_list, horizon=args.horizon,
                 image_size=args.image_size, physics=args.physics, bc_epochs=args.bc_epochs, bc_lr=args.bc_lr,
+                bc_weight_decay=args.bc_weight_decay, bc_vis_noise=args.bc_vis_noise,
                 init_std=args.init_std_pair, **({"overrides": args.overrides} if args.overrides else {}),
                 demo_candidates=args.demo_candidates, checkpoint_every=args.checkpoint_every,
                 **({"cpu_defaults": args.cpu_defaults} if args.cpu_defaults else {}))
@@ -291,7 +295,7 @@ def _start(args, primary: bool, log) -> Started:
         log(f"NPG KL step {fns.npg_delta:g} (train.npg_delta; rl.train.npg_step_size)")
     bc_epochs = 0 if resume or demos is None else args.bc_epochs  # a resume restores the BC'd policy
     runners, bc_loss = init_runners(fns, observer, env, demos, aux, args.seed_list, bc_epochs, args.bc_lr, log,
-                                    progress=True)
+                                    progress=True, weight_decay=args.bc_weight_decay, vis_noise=args.bc_vis_noise)
     start, rows = 0, []
     if resume:
         start, runners = ck.restore_state(run_dir, runners)
