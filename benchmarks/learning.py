@@ -45,7 +45,6 @@ VARIANTS = {
     "state": ["--feature", "state"],
     "interrep": ["--feature", "interrep"],
     "interrep_random": ["--feature", "interrep", "--encoder", "random"],  # a random-init ViT, whatever is shared
-    "interrep_vn": ["--feature", "interrep", "--bc_vis_noise", "0.5"],   # BC with noise on f_vis (0.5 std)
     "mvp_glo": ["--feature", "mvp_glo"],
 }
 
