@@ -74,17 +74,23 @@ def clone_rollout(env, observer, nets, norm, starts, aux=None):
 def main(argv=None) -> dict:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--demos", required=True)
+    p.add_argument("--object-names", dest="object_names", default=None,
+                   help="comma list: only the demos of these objects (default: all)")
     p.add_argument("--feature", default="state", help="the clone's inputs (any train.py --feature)")
     p.add_argument("--encoder", default="random", help="visual features: 'random' or a weights file (train.py's)")
     p.add_argument("--image_size", type=int, default=224, help="visual features: rendered image side, px")
     p.add_argument("--bc", default="1e-5:200,1e-3:300",
                    help="BC settings lr:epochs[:wd=W][:noise=S], comma list ('' for none)")
     p.add_argument("--noise", default="0:0,0.01:0.05,0.03:0.1", help="noise levels arm:hand, comma list")
+    p.add_argument("--seed", type=int, default=0, help="the clones' initialisation and minibatch order")
     p.add_argument("--repeats", type=int, default=3, help="noise draws per noisy level")
     p.add_argument("--no-replay", action="store_true")
     p.add_argument("--out", default=None, help="JSON output (default: benchmarks/results/clone_<device>.json)")
     args = p.parse_args(argv)
     raw = load_demos(args.demos)
+    if args.object_names:  # only the demos of these objects
+        keep = set(args.object_names.split(","))
+        raw = raw.subset(np.flatnonzero([raw.object_names[i] in keep for i in raw.object_id]))
     names = sorted({raw.object_names[i] for i in raw.object_id})
     env = make_env("adroit_grasp" if raw.meta.get("hand", "adroit") == "adroit" else "allegro_grasp",
                    load_objects(None, names), raw.meta.get("action_mapping"))  # the demos' arm mapping
@@ -94,7 +100,7 @@ def main(argv=None) -> dict:
     starts, n = demo_starts(env, demos), len(demos)
     noises = _pairs(args.noise)
     out = dict(device=_common.device_info(), demos=args.demos, demo_meta=demos.meta, num_demos=n, objects=names,
-               feature=args.feature, replay={}, clone={})
+               feature=args.feature, seed=args.seed, replay={}, clone={})
 
     def draws(fn, arm, hand):
         reps = 1 if arm == hand == 0 else args.repeats
@@ -130,9 +136,9 @@ def main(argv=None) -> dict:
     run = clone_rollout(env, observer, nets, norm, starts, aux)
     for setting, text in zip(_bc_settings(args.bc), filter(None, args.bc.split(","))):
         t0 = time.time()
-        p0 = init_params(nets, jax.random.PRNGKey(0), observer.pro_dim, observer.vis_dim, env.action_size)
+        p0 = init_params(nets, jax.random.PRNGKey(2 * args.seed), observer.pro_dim, observer.vis_dim, env.action_size)
         params, losses = jax.jit(lambda p: behaviour_clone(
-            nets, p, norm, samples, jax.random.PRNGKey(1), setting["epochs"], 64, setting["lr"],
+            nets, p, norm, samples, jax.random.PRNGKey(2 * args.seed + 1), setting["epochs"], 64, setting["lr"],
             weight_decay=setting["weight_decay"], vis_noise=setting["vis_noise"]))(p0)
         mean, _ = action_dist(nets, params, norm, samples.pro, samples.vis)
         err = np.asarray(mean - samples.action)
