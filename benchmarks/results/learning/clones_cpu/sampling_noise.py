@@ -1,4 +1,7 @@
-"""How much of the InterRep feature's change is sampling noise: demo features with two sampling keys."""
+"""How much of the InterRep feature's change is sampling noise: demo features with two sampling keys.
+
+  python benchmarks/results/learning/clones_cpu/sampling_noise.py [IMAGE_SIZE]   (from the repository root)
+"""
 import sys, time
 import interrep_mjx  # pins core
 import jax, jax.numpy as jnp, numpy as np
