@@ -43,8 +43,8 @@ def _pairs(text: str) -> list[tuple[float, float]]:
     return [tuple(float(v) for v in item.split(":")) for item in text.split(",") if item]
 
 
-def _bc_settings(text: str) -> list[dict]:
-    """'1e-3:300,1e-3:300:wd=0.1:noise=0.5' -> [{lr, epochs, weight_decay, vis_noise}, ...]."""
+def _bc_settings(text: str) -> list[tuple[str, dict]]:
+    """'1e-3:300,1e-3:300:wd=0.1:noise=0.5' -> [(item, {lr, epochs, weight_decay, vis_noise}), ...]."""
     names = {"wd": "weight_decay", "noise": "vis_noise"}
     out = []
     for item in filter(None, text.split(",")):
@@ -55,7 +55,7 @@ def _bc_settings(text: str) -> list[dict]:
             if k not in names:
                 raise SystemExit(f"--bc: unknown setting {k!r} in {item!r} (have {', '.join(names)})")
             row[names[k]] = float(v)
-        out.append(row)
+        out.append((item, row))
     return out
 
 
@@ -134,7 +134,7 @@ def main(argv=None) -> dict:
     nets = make_networks(env.action_size)
     norm = Normalizer.fit(samples.pro, samples.vis)
     run = clone_rollout(env, observer, nets, norm, starts, aux)
-    for setting, text in zip(_bc_settings(args.bc), filter(None, args.bc.split(","))):
+    for text, setting in _bc_settings(args.bc):
         t0 = time.time()
         p0 = init_params(nets, jax.random.PRNGKey(2 * args.seed), observer.pro_dim, observer.vis_dim, env.action_size)
         params, losses = jax.jit(lambda p: behaviour_clone(
