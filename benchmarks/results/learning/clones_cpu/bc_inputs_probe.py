@@ -1,3 +1,5 @@
+"""The state clone's inputs, normaliser, initial weights and first 3 BC losses (Adam 1e-3) in one .npz, to
+compare two checkouts:  PYTHONPATH=<checkout> python bc_inputs_probe.py out.npz  (from the repository root)."""
 import sys, numpy as np, jax, jax.numpy as jnp
 from interrep_mjx.assets import load_objects
 from interrep_mjx.demos.bc import behaviour_clone
@@ -6,7 +8,7 @@ from interrep_mjx.envs import make_env
 from interrep_mjx.pipeline import build_observer, demo_inputs, demo_starts
 from interrep_mjx.rl import Normalizer, make_networks
 from interrep_mjx.rl.networks import init_params
-raw = load_demos("/work/main/benchmarks/results/learning/demos.npz")
+raw = load_demos("benchmarks/results/learning/demos.npz")
 names = sorted({raw.object_names[i] for i in raw.object_id})
 env = make_env("adroit_grasp", load_objects(None, names))
 demos = remap_objects(raw, list(env.bank.names)); demos = demos.subset(np.arange(len(demos)))
