@@ -80,8 +80,12 @@ if [ -d .gl ]; then for f in .gl/*.deb; do [ -e "$f" ] && dpkg -x "$f" / 2>/dev/
 [ -z "$WHEELS" ] && [ -d .whl ] && WHEELS=$PWD/.whl
 site=
 if [ -n "$WHEELS" ]; then
-  python3 -m pip install -q --no-index --no-deps --no-compile --no-cache-dir --upgrade --target /tmp/site \
-     "$WHEELS"/*.whl || { echo "gpu_session.sh: installing the wheels of $WHEELS failed"; exit 1; }
+  stamp=$(ls -l "$WHEELS"/*.whl 2>/dev/null | awk '{print $5, $NF}')  # the same wheels: installed already (a
+  if [ "$stamp" != "$(cat /tmp/site/.wheels 2>/dev/null)" ]; then     # second suite beside a running one)
+    python3 -m pip install -q --no-index --no-deps --no-compile --no-cache-dir --upgrade --target /tmp/site \
+       "$WHEELS"/*.whl || { echo "gpu_session.sh: installing the wheels of $WHEELS failed"; exit 1; }
+    printf '%s' "$stamp" > /tmp/site/.wheels
+  fi
   site=/tmp/site:
 fi
 export PYTHONPATH=$site$PWD INTERREP_MJX_CACHE=$PWD/.cache PYTHONUNBUFFERED=1 MUJOCO_GL=egl
