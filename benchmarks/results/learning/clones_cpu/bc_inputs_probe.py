@@ -1,6 +1,6 @@
 """The state clone's inputs, normaliser, initial weights and first 3 BC losses (Adam 1e-3) in one .npz, to
 compare two checkouts:  PYTHONPATH=<checkout> python bc_inputs_probe.py out.npz  (from the repository root)."""
-import sys, numpy as np, jax, jax.numpy as jnp
+import sys, numpy as np, jax
 from interrep_mjx.assets import load_objects
 from interrep_mjx.demos.bc import behaviour_clone
 from interrep_mjx.demos.dataset import load_demos, remap_objects
