@@ -34,12 +34,14 @@ from interrep_mjx.progress import scan as scan_reported
 class GraspParams:
     """One grasp candidate. offset (3,) palm site - object centre [m], hand-yaw frame;
     yaw () hand yaw [rad], relative to the object's yaw where align is 1, absolute where 0;
-    flex () finger flexion [rad]."""
+    flex () finger flexion [rad]; lift () extra height of the lift goal [m], a feedforward for the arm's
+    sag under a heavy object (the integral term removes the rest)."""
 
     offset: jax.Array
     yaw: jax.Array
     align: jax.Array
     flex: jax.Array
+    lift: jax.Array
 
 
 @struct.dataclass
@@ -62,7 +64,8 @@ def sample_params(rng: jax.Array, n: int) -> GraspParams:
     yaw = jax.random.choice(k3, jnp.array([0.0, np.pi / 2, np.pi / 4, -np.pi / 4]), (n,))
     align = jax.random.bernoulli(k5, 0.5, (n,)).astype(jnp.float32)
     flex = jax.random.uniform(k4, (n,), minval=1.0, maxval=1.5)
-    return GraspParams(offset=jnp.stack([dx, dy, dz], 1), yaw=yaw * align, align=align, flex=flex)
+    return GraspParams(offset=jnp.stack([dx, dy, dz], 1), yaw=yaw * align, align=align, flex=flex,
+                       lift=jnp.zeros(n))
 
 
 def default_params() -> GraspParams:
@@ -70,7 +73,8 @@ def default_params() -> GraspParams:
     (held 200 steps in 12/16 sphere + box worlds on CPU, against 10/16 at 1 cm below)."""
     # strong float32 leaves, as sample_params gives: batched, both trace to the same program
     return GraspParams(offset=jnp.array([0.0, -0.01, -0.015], jnp.float32), yaw=jnp.float32(0.0),
-                       align=jnp.float32(0.0), flex=jnp.float32(1.6))
+                       align=jnp.float32(0.0), flex=jnp.float32(1.6),
+                       lift=jnp.float32(0.0))
 
 
 class ScriptedGrasp:
@@ -144,7 +148,7 @@ class ScriptedGrasp:
         obj = state.obs["object_pos"]
         # lift start: palm goes to target - (object - palm), solved once
         palm = state.obs["fingertips"][-1]
-        lift_goal = state.info["target_pos"] - (obj - palm)
+        lift_goal = state.info["target_pos"] - (obj - palm) + jnp.array([0.0, 0.0, 1.0]) * params.lift
         yaw = script.q_grasp[self._yaw_joint]
         q_lift = jax.lax.cond(t == ph["t_lift"],
                               lambda: self._ik(state, lift_goal, yaw, script.q_grasp),

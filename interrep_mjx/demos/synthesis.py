@@ -1,15 +1,16 @@
 """Batched grasp synthesis: a cross-entropy search over the scripted grasp's parameters, every
 candidate of every object in one batch of env worlds, scored by the env itself.
 
-Per object the search keeps a Gaussian over the continuous grasp parameters (palm offset x, y, z
-[m] in the hand's yaw frame, hand yaw [rad], finger flexion [rad]) and a Bernoulli over ``align``
-(yaw relative to the object's yaw). Each round samples ``candidates`` grasps per object, rolls all
-of them out at once (candidate j of an object at the j-th of its random placements, the same in
-every round, so that rounds compare; under the DART noise if given), scores them, and refits both
-distributions to the best ``elite`` fraction. The score of a rollout
-is success (0 or 1) plus half the object's highest lift as a fraction of the target height, so a
-lift that falls off still beats no lift. A last round rolls out each object's final mean grasp
-(``eval_rollouts`` placements): its success rate is the object's synthesis success.
+Per object the search keeps a Gaussian over the continuous grasp parameters (palm offset x, y, z [m]
+in the hand's yaw frame, hand yaw [rad], finger flexion [rad], the lift goal's extra height [m]:
+``GraspParams``) and a Bernoulli over ``align`` (yaw relative to the object's
+yaw). Each round samples ``candidates`` grasps per object, rolls all of them out at once (candidate
+j of an object at the j-th of its random placements, the same in every round, so that rounds
+compare; under the DART noise if given), scores them, and refits both distributions to the best
+``elite`` fraction. The score of a rollout is success (0 or 1) plus half the object's highest lift
+as a fraction of the target height, so a lift that falls off still beats no lift. A last round rolls
+out each object's final mean grasp (``eval_rollouts`` placements): its success rate is the object's
+synthesis success.
 
 Every successful rollout, of any round, is a demonstration (the latest ``keep`` per object).
 
@@ -36,12 +37,13 @@ SEARCH_SPACE = (
     ("offset_z", -0.005, 0.012, -0.03, 0.02),
     ("yaw", 0.0, 0.5, -np.pi / 2, np.pi / 2),
     ("flex", 1.3, 0.3, 0.8, 1.8),
+    ("lift", 0.01, 0.015, 0.0, 0.06),
 )
 _MEAN0, _STD0, _LO, _HI = (np.array([s[i] for s in SEARCH_SPACE], np.float32) for i in range(1, 5))
 
 
 class Search(NamedTuple):
-    """The search distribution of O objects: mean, std (O, 5) in SEARCH_SPACE order, p_align (O,)."""
+    """The search distribution of O objects: mean, std (O, P) in SEARCH_SPACE order, p_align (O,)."""
 
     mean: np.ndarray
     std: np.ndarray
@@ -54,13 +56,14 @@ def initial_search(num_objects: int) -> Search:
 
 
 def to_params(x: np.ndarray, align: np.ndarray) -> GraspParams:
-    """GraspParams of N candidates from x (N, 5) (SEARCH_SPACE order) and align (N,) in {0, 1}."""
+    """GraspParams of N candidates from x (N, P) (SEARCH_SPACE order) and align (N,) in {0, 1}."""
     x = jnp.asarray(x, jnp.float32)
-    return GraspParams(offset=x[:, :3], yaw=x[:, 3], align=jnp.asarray(align, jnp.float32), flex=x[:, 4])
+    return GraspParams(offset=x[:, :3], yaw=x[:, 3], align=jnp.asarray(align, jnp.float32), flex=x[:, 4],
+                       lift=x[:, 5])
 
 
 def sample(search: Search, rng: np.random.Generator, n: int) -> tuple[np.ndarray, np.ndarray]:
-    """n candidates per object: x (O * n, 5) within the bounds, align (O * n,), object-major."""
+    """n candidates per object: x (O * n, P) within the bounds, align (O * n,), object-major."""
     o = len(search.mean)
     x = search.mean[:, None] + search.std[:, None] * rng.standard_normal((o, n, len(SEARCH_SPACE)))
     align = rng.random((o, n)) < search.p_align[:, None]
@@ -69,7 +72,7 @@ def sample(search: Search, rng: np.random.Generator, n: int) -> tuple[np.ndarray
 
 def refit(search: Search, x: np.ndarray, align: np.ndarray, score: np.ndarray, elite: int,
           smoothing: float = 0.3, min_std: float = 0.1) -> Search:
-    """The search refit to each object's ``elite`` best candidates; x (O, n, 5), align, score (O, n).
+    """The search refit to each object's ``elite`` best candidates; x (O, n, P), align, score (O, n).
     The new distribution keeps ``smoothing`` of the old one; std stays >= min_std of its initial value."""
     best = np.argsort(-score, axis=1)[:, :elite]
     ex = np.take_along_axis(x, best[..., None], 1)
