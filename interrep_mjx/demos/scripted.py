@@ -239,10 +239,10 @@ def rollouts_in_batches(run: Callable, key: jax.Array, object_ids: np.ndarray, i
     padded with copies of the first world: every call has one shape, one compiled program).
 
     Returns numpy arrays: the trajectory entries ``keys`` (N, T, ...), 'success' (N,) bool and
-    'lift_max' (N,) the object's highest lift above its start [m]; progress(done) after each call
+    'lift_max', 'lift_end' (N,) the object's highest and last lift above its start [m]; progress(done) after each call
     (a ``progress.Progress`` of N)."""
     n = len(object_ids)
-    out = {k: [] for k in (*keys, "success", "lift_max")}
+    out = {k: [] for k in (*keys, "success", "lift_max", "lift_end")}
     for start in range(0, n, batch):
         sl = slice(start, start + batch)
         pad = batch - len(object_ids[sl])
@@ -253,7 +253,9 @@ def rollouts_in_batches(run: Callable, key: jax.Array, object_ids: np.ndarray, i
         for k in keys:
             out[k].append(np.asarray(traj[k]).swapaxes(0, 1)[:m])
         out["success"].append(np.asarray(final.metrics["success"])[:m] > 0)
-        out["lift_max"].append(np.asarray(traj["lift"]).max(0)[:m])
+        lift = np.asarray(traj["lift"])
+        out["lift_max"].append(lift.max(0)[:m])
+        out["lift_end"].append(lift[-1, :m])
         if progress:
             progress(min(start + batch, n))
     return {k: np.concatenate(v) for k, v in out.items()}

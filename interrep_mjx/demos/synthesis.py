@@ -7,10 +7,10 @@ in the hand's yaw frame, hand yaw [rad], finger flexion [rad], the lift goal's e
 yaw). Each round samples ``candidates`` grasps per object, rolls all of them out at once (candidate
 j of an object at the j-th of its random placements, the same in every round, so that rounds
 compare; under the DART noise if given), scores them, and refits both distributions to the best
-``elite`` fraction. The score of a rollout is success (0 or 1) plus half the object's highest lift
-as a fraction of the target height, so a lift that falls off still beats no lift. A last round rolls
-out each object's final mean grasp (``eval_rollouts`` placements): its success rate is the object's
-synthesis success.
+``elite`` fraction. The score of a rollout is success (0 or 1) plus a quarter of the object's highest
+and a quarter of its last lift, as fractions of the target height: a lift that falls off still beats
+no lift, and a grasp that holds beats one that drops. A last round rolls out each object's final
+mean grasp (``eval_rollouts`` placements): its success rate is the object's synthesis success.
 
 Every successful rollout, of any round, is a demonstration (the latest ``keep`` per object).
 
@@ -82,9 +82,10 @@ def refit(search: Search, x: np.ndarray, align: np.ndarray, score: np.ndarray, e
     return Search(keep(search.mean, ex.mean(1)), std, np.clip(keep(search.p_align, ea.mean(1)), 0.05, 0.95))
 
 
-def rollout_score(success: np.ndarray, lift_max: np.ndarray, target_height: float) -> np.ndarray:
-    """(N,) success + 0.5 * min(highest lift / target height, 1): in [0, 1.5]."""
-    return success.astype(np.float32) + 0.5 * np.clip(lift_max / target_height, 0.0, 1.0)
+def rollout_score(success: np.ndarray, lift_max: np.ndarray, lift_end: np.ndarray, target_height: float) -> np.ndarray:
+    """(N,) success + 0.25 * (highest lift + last lift) / target height, each clipped to [0, 1]: in [0, 1.5]."""
+    frac = lambda h: np.clip(h / target_height, 0.0, 1.0)
+    return success.astype(np.float32) + 0.25 * (frac(lift_max) + frac(lift_end))
 
 
 def synthesize_demos(env, seed: int = 0, candidates: int = 64, rounds: int = 4, elite_frac: float = 0.2,
@@ -120,7 +121,7 @@ def synthesize_demos(env, seed: int = 0, candidates: int = 64, rounds: int = 4, 
     for r in range(rounds):
         x, align = sample(search, rng, candidates)
         out = roll(x, align, ids, key)  # the same placements and noise every round: rounds compare
-        score = rollout_score(out["success"], out["lift_max"], height).reshape(o, candidates)
+        score = rollout_score(out["success"], out["lift_max"], out["lift_end"], height).reshape(o, candidates)
         success = out["success"].reshape(o, candidates)
         history.append(dict(score=score.mean(1).tolist(), success=success.mean(1).tolist(),
                             best_score=score.max(1).tolist()))
