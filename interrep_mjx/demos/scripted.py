@@ -35,7 +35,7 @@ class GraspParams:
     """One grasp candidate. offset (3,) palm site - object centre [m], hand-yaw frame;
     yaw () hand yaw [rad], relative to the object's yaw where align is 1, absolute where 0;
     flex () finger flexion [rad]; lift () extra height of the lift goal [m], a feedforward for the arm's
-    sag under a heavy object (the integral term removes the rest)."""
+    sag under the object's weight (the integral term removes the rest)."""
 
     offset: jax.Array
     yaw: jax.Array
