@@ -33,8 +33,7 @@ def main():
     rows = [(o, obj) for o in OFFSETS for obj in (0, 1) for _ in range(args.reps)]
     n = len(rows)
     params = GraspParams(offset=jnp.array([[0.0, dy, dz] for (dy, dz), _ in rows]), yaw=jnp.zeros(n),
-                         align=jnp.zeros(n), flex=jnp.full(n, 1.6),
-                         lift=jnp.zeros(n))
+                         align=jnp.zeros(n), flex=jnp.full(n, 1.6), lift=jnp.zeros(n))
     ids = jnp.array([obj for _, obj in rows], jnp.int32)
     _, traj = jit_rollout(env, 320)(jax.random.PRNGKey(args.seed), ids, params)
     held = held_after_lift(env, traj).reshape(len(OFFSETS), 2, args.reps)

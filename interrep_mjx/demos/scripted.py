@@ -73,8 +73,7 @@ def default_params() -> GraspParams:
     (held 200 steps in 12/16 sphere + box worlds on CPU, against 10/16 at 1 cm below)."""
     # strong float32 leaves, as sample_params gives: batched, both trace to the same program
     return GraspParams(offset=jnp.array([0.0, -0.01, -0.015], jnp.float32), yaw=jnp.float32(0.0),
-                       align=jnp.float32(0.0), flex=jnp.float32(1.6),
-                       lift=jnp.float32(0.0))
+                       align=jnp.float32(0.0), flex=jnp.float32(1.6), lift=jnp.float32(0.0))
 
 
 class ScriptedGrasp:
@@ -238,9 +237,9 @@ def rollouts_in_batches(run: Callable, key: jax.Array, object_ids: np.ndarray, i
     ``jit_rollout``'s (inputs: GraspParams), over N worlds, ``batch`` per call (a short last batch is
     padded with copies of the first world: every call has one shape, one compiled program).
 
-    Returns numpy arrays: the trajectory entries ``keys`` (N, T, ...), 'success' (N,) bool and
-    'lift_max', 'lift_end' (N,) the object's highest and last lift above its start [m]; progress(done) after each call
-    (a ``progress.Progress`` of N)."""
+    Returns numpy arrays: the trajectory entries ``keys`` (N, T, ...), 'success' (N,) bool, and
+    'lift_max', 'lift_end' (N,) the object's highest and last lift above its start [m]; progress(done)
+    after each call (a ``progress.Progress`` of N)."""
     n = len(object_ids)
     out = {k: [] for k in (*keys, "success", "lift_max", "lift_end")}
     for start in range(0, n, batch):

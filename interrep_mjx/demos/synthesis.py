@@ -3,14 +3,14 @@ candidate of every object in one batch of env worlds, scored by the env itself.
 
 Per object the search keeps a Gaussian over the continuous grasp parameters (palm offset x, y, z [m]
 in the hand's yaw frame, hand yaw [rad], finger flexion [rad], the lift goal's extra height [m]:
-``GraspParams``) and a Bernoulli over ``align`` (yaw relative to the object's
-yaw). Each round samples ``candidates`` grasps per object, rolls all of them out at once (candidate
-j of an object at the j-th of its random placements, the same in every round, so that rounds
-compare; under the DART noise if given), scores them, and refits both distributions to the best
-``elite`` fraction. The score of a rollout is success (0 or 1) plus a quarter of the object's highest
-and a quarter of its last lift, as fractions of the target height: a lift that falls off still beats
-no lift, and a grasp that holds beats one that drops. A last round rolls out each object's final
-mean grasp (``eval_rollouts`` placements): its success rate is the object's synthesis success.
+``GraspParams``) and a Bernoulli over ``align`` (yaw relative to the object's yaw). Each round
+samples ``candidates`` grasps per object, rolls all of them out at once (candidate j of an object at
+the j-th of its random placements, the same in every round, so that rounds compare; under the DART
+noise if given), scores them, and refits both distributions to the best ``elite`` fraction. The
+score of a rollout is success (0 or 1) plus a quarter of the object's highest and a quarter of its
+last lift, as fractions of the target height: a lift that falls off still beats no lift, and a grasp
+that holds beats one that drops. A last round rolls out each object's final mean grasp
+(``eval_rollouts`` placements): its success rate is the object's synthesis success.
 
 Every successful rollout, of any round, is a demonstration (the latest ``keep`` per object).
 
@@ -82,7 +82,8 @@ def refit(search: Search, x: np.ndarray, align: np.ndarray, score: np.ndarray, e
     return Search(keep(search.mean, ex.mean(1)), std, np.clip(keep(search.p_align, ea.mean(1)), 0.05, 0.95))
 
 
-def rollout_score(success: np.ndarray, lift_max: np.ndarray, lift_end: np.ndarray, target_height: float) -> np.ndarray:
+def rollout_score(success: np.ndarray, lift_max: np.ndarray, lift_end: np.ndarray,
+                  target_height: float) -> np.ndarray:
     """(N,) success + 0.25 * (highest lift + last lift) / target height, each clipped to [0, 1]: in [0, 1.5]."""
     frac = lambda h: np.clip(h / target_height, 0.0, 1.0)
     return success.astype(np.float32) + 0.25 * (frac(lift_max) + frac(lift_end))
