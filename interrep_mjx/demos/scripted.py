@@ -70,7 +70,7 @@ def sample_params(rng: jax.Array, n: int) -> GraspParams:
 
 def default_params() -> GraspParams:
     """The single candidate used by tests: palm site 1 cm behind and 1.5 cm below the centre, yaw 0
-    (held 200 steps in 12/16 sphere + box worlds on CPU, against 10/16 at 1 cm below)."""
+    (held 200 steps in 10/16 sphere + box worlds on CPU, against 7/16 at 1 cm below: benchmarks/grasp_params.py)."""
     # strong float32 leaves, as sample_params gives: batched, both trace to the same program
     return GraspParams(offset=jnp.array([0.0, -0.01, -0.015], jnp.float32), yaw=jnp.float32(0.0),
                        align=jnp.float32(0.0), flex=jnp.float32(1.6), lift=jnp.float32(0.0))
