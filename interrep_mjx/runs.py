@@ -333,7 +333,9 @@ def load_run(run_dir: str | Path, overrides: dict | None = None, log=lambda m: N
     from interrep_mjx.rl import checkpoint as ck
     run_dir = Path(run_dir)
     config = {**ck.read_config(run_dir), **(overrides or {}), "no_demos": True}  # no demos needed
-    env, observer, fns, _, aux, _, _ = build(config, run_dir, log)
+    env, observer, fns, _, aux, encoder, _ = build(config, run_dir, log)
+    if encoder is not None:
+        ck.check_encoder(run_dir, encoder.source, encoder.variables)
     like, _ = init_runners(fns, observer, env, None, aux, config["seeds"], 0, 0.0, log)
     step, runners = ck.restore_state(run_dir, like)
     return dict(config=config, env=env, observer=observer, fns=fns, runners=runners, aux=aux, iteration=step)

@@ -156,3 +156,28 @@ def test_a_broken_checkpoint_falls_back_to_an_intact_one(tmp_path, capsys):
     err = capsys.readouterr().err
     assert refused.value.code == 1 and "Traceback" not in err
     assert "checkpoint 1 is corrupt or does not match" in err.strip().splitlines()[-1]
+
+
+def test_the_encoders_weights_are_checked_on_resume_and_eval(tmp_path):
+    """encoder.json: the same weights (to rounding, as CPU and GPU give for one random init) pass, other
+    weights (a new pretraining) are refused; a fresh run replaces the file, an old run without one gets it."""
+    import jax
+    import numpy as np
+
+    from interrep_mjx.rl.checkpoint import check_encoder
+    from interrep_mjx.vision import make_encoder
+    weights = make_encoder("vit_s16", None, image_size=32).variables
+    check_encoder(tmp_path, "random init", weights, fresh=True, write=True)
+    assert json.loads((tmp_path / "encoder.json").read_text())["source"] == "random init"
+    rounded = jax.tree.map(lambda x: np.asarray(x) * (1 + 1e-7), weights)
+    check_encoder(tmp_path, "random init", rounded)
+    other = make_encoder("vit_s16", None, image_size=32, seed=1).variables
+    with pytest.raises(CheckpointMismatch, match=r"not those the run was trained with \(random init\)"):
+        check_encoder(tmp_path, "/tmp/mae", other, write=True)
+    check_encoder(tmp_path, "/tmp/mae", other, fresh=True, write=True)  # a new run on the same folder
+    check_encoder(tmp_path, "/tmp/mae", other)
+    (tmp_path / "encoder.json").unlink()
+    check_encoder(tmp_path, "/tmp/mae", weights)  # eval of a run from before the file: nothing to compare
+    assert not (tmp_path / "encoder.json").exists()
+    check_encoder(tmp_path, "/tmp/mae", weights, write=True)  # its resume writes it
+    assert (tmp_path / "encoder.json").is_file()

@@ -7,7 +7,7 @@
 Split: the meshes of --objects sorted by name, every fourth one (from the first) held out as the
 unseen test set (GRAB's 40 -> 30 train / 10 test), unless --test_names names them; the embedded
 procedural set is the second unseen set (the analogue of the paper's 3DNet column). All runs
-share one demo file (scripted grasp search on the training objects). Every stage is resumable:
+share one demo file (batched grasp synthesis on the training objects, DART noise). Every stage is resumable:
 finished runs and evaluations are skipped, unfinished ones continue from their checkpoints.
 Writes <out>/table1.{json,md} (mean and 95 % interval over seeds) and <out>/curves.png.
 """
@@ -56,7 +56,9 @@ def parse_args(argv=None) -> argparse.Namespace:
     p.add_argument("--encoder", default="default")
     p.add_argument("--bc_epochs", type=int, default=300)
     p.add_argument("--demos", default=None, help="demo .npz for all runs (default: generated into --out)")
-    p.add_argument("--demo_candidates", type=int, default=16)
+    p.add_argument("--demo_candidates", type=int, default=64, help="synthesis candidates per object and round")
+    p.add_argument("--demo_rounds", type=int, default=4, help="synthesis rounds")
+    p.add_argument("--demo_noise", default="0.01,0.05", help="ARM,HAND: the demos' DART noise std")
     p.add_argument("--checkpoint_every", type=int, default=10)
     p.add_argument("--episodes", type=int, default=10, help="evaluation episodes per object and seed")
     p.add_argument("--no_second_set", action="store_true", help="skip the embedded procedural test set")
@@ -99,9 +101,10 @@ def main(argv=None) -> dict:
     print(f"[table1] {len(train_names)} train / {len(test_names)} test objects; split in {args.out / 'split.json'}")
     demos = Path(args.demos) if args.demos else args.out / "demos.npz"
     if not demos.is_file():
-        from interrep_mjx.demos import generate
-        generate.main(["--out", str(demos), "--objects", str(args.objects), "--object-names",
-                       ",".join(train_names), "--candidates", str(args.demo_candidates), "--keep", "4"])
+        from interrep_mjx.demos import synthesize
+        synthesize.main(["--out", str(demos), "--objects", str(args.objects), "--object-names", ",".join(train_names),
+                         "--candidates", str(args.demo_candidates), "--rounds", str(args.demo_rounds), "--keep", "8",
+                         "--noise", args.demo_noise])
     evals = [("grab_test", str(args.objects), test_names)] + ([] if args.no_second_set else [("procedural", EMBEDDED, None)])
     table = {}
     for name, feature, kind in method_list(args):

@@ -4,6 +4,8 @@ run_dir/
   config.json          every setting of the run (CLI flags + env and train configs)
   checkpoints/<iter>/  orbax checkpoints (the encoder variables are not stored: they are
                        rebuilt from config['encoder'])
+  encoder.json         the encoder's source and a fingerprint of its weights: a resume or an
+                       evaluation with other weights (pretrained again, a missing folder) is refused
   metrics.jsonl        one line per iteration (mean over seeds and the per-seed values); a run that
                        cloned demos starts with a line of iteration 0 (BC losses, the clone's success)
   curves.png           success rate, return and reward terms vs iteration (paper Fig. 2 style)
@@ -54,6 +56,31 @@ def check_resume(saved: dict, now: dict) -> None:
             if json.dumps(saved.get(k), default=str) != json.dumps(now.get(k), default=str)]
     if diff:
         raise CheckpointMismatch("cannot resume, the run was made with other settings: " + "; ".join(diff))
+
+
+def weights_fingerprint(variables: Any) -> list[list[float]]:
+    """Per leaf of a pytree, in its flattening order: [mean, RMS] in float64. Equal to ~1e-6 for the same
+    weights on any backend (a random init differs by rounding across CPU and GPU), far apart for others."""
+    leaves = [np.asarray(x, np.float64) for x in jax.tree.leaves(variables)]
+    return [[float(x.mean()), float(np.sqrt((x * x).mean()))] for x in leaves]
+
+
+def check_encoder(run_dir: Path, source: str, variables: Any, fresh: bool = False, write: bool = False) -> None:
+    """Compares the encoder's weights with the run's encoder.json (rtol 1e-4 per entry) and raises
+    CheckpointMismatch if they differ. fresh: a new run, whose weights replace any earlier file; write:
+    write encoder.json where it is missing or fresh (a run from before the file gets one on resume)."""
+    path = Path(run_dir) / "encoder.json"
+    now = weights_fingerprint(variables)
+    if path.is_file() and not fresh:
+        saved = json.loads(path.read_text())
+        old = np.asarray(saved["fingerprint"])
+        if old.shape != np.shape(now) or not np.allclose(old, now, rtol=1e-4, atol=1e-7):
+            raise CheckpointMismatch(
+                f"{run_dir}: the encoder's weights ({source}) are not those the run was trained with "
+                f"({saved['source']}); pass the same weights (a new pretraining gives other weights)")
+    elif write:
+        Path(run_dir).mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(dict(source=source, fingerprint=now)))
 
 
 def _drop_closed_loop_errors() -> None:
