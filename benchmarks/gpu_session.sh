@@ -23,6 +23,8 @@
 #                match the trace's kernel names) as DIR/hlo.tar.gz
 #   physics      solver settings (SETTINGS), object-set size, held-grasp rates
 #   mae          MAE pretraining of the ViT-S/16 for MAE_MIN minutes (default 3.5): loss curve, log
+#   determinism  two MAE pretrainings of DET_STEPS (300) steps side by side with deterministic GPU ops: equal weights?
+#                (DET_EXPECT: an earlier mae_determinism_*.json to compare with, e.g. from another machine)
 #   train        MAE pretraining, then DAPG + InterRep with those weights for TRAIN_MIN minutes (pretraining compiles
 #                for ~1 min: keep T_MAE above 60 x MAE_MIN + 50, or nothing is saved); DEMOS: the demo file
 #                (default .cache/demos_embedded.npz, e.g. from python -m interrep_mjx.demos.generate)
@@ -51,7 +53,7 @@
 #                WORLDS (default "1024 512") on the protocol's demos; per size DIR/train_<N>w.log, metrics_<N>w.jsonl,
 #                config_<N>w.json. Iteration 1 compiles; the rest are the steady rate
 set -u
-jobs="throughput flags solver encoder profile hlo physics mae train compare protocol worlds learning synthesis"
+jobs="throughput flags solver encoder profile hlo physics mae determinism train compare protocol worlds learning synthesis"
 usage="usage: gpu_session.sh [--out DIR] JOB... (JOB: $jobs)"
 case "${1:-}" in
   --out) [ $# -ge 2 ] || { echo "$usage"; exit 2; }; OUT=$2; shift 2 ;;
@@ -139,6 +141,9 @@ physics)
      --settings "${SETTINGS:-stock_newton20_ls50,newton1_ls4,cg4_ls8}" --grasp-settings default,newton1_ls4 \
      --out "$OUT") 2>&1 | quiet | tee "$OUT/physics.log" ;;
 mae) mae ;;
+determinism)
+  timeout "${T:-300}" python benchmarks/mae_determinism.py --steps "${DET_STEPS:-300}" --out "$OUT" \
+     ${DET_EXPECT:+--expect "$DET_EXPECT"} 2>&1 | quiet | tee "$OUT/determinism.log" ;;
 train)
   mae
   enc=/tmp/mae; [ -d /tmp/mae ] || enc=random
