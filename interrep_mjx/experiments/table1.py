@@ -135,7 +135,8 @@ def main(argv=None) -> dict:
             table[name][set_name] = evaluate.main(flags + (["--object-names", ",".join(names)] if names else []))
     plot_curves(args.out, {name: read_metrics(args.out / name) for name, _, _ in method_list(args)
                            if (args.out / name / "metrics.jsonl").is_file()}, args.out / "curves.png")
-    result = dict(split=dict(train=train_names, test=test_names), seeds=parse_names(args.seeds), iters=args.iters,
+    seeds = [int(s) for s in parse_names(args.seeds)]
+    result = dict(split=dict(train=train_names, test=test_names), seeds=seeds, iters=args.iters,
                   num_envs=args.num_envs, episodes=args.episodes, complete=len(table) == len(method_list(args)),
                   methods={n: {s: dict(mean=e["mean"], ci95=e["ci95"]) for s, e in t.items()} for n, t in table.items()})
     write_table(args.out, result, [s for s, _, _ in evals])
