@@ -181,12 +181,14 @@ def check_config(config: dict) -> None:
                          "two rendered images (--horizon, --set env.horizon)")
 
 
-def build(config: dict, run_dir: Path, log=print, mesh=None, progress: bool = False):
+def build(config: dict, run_dir: Path, log=print, mesh=None, progress: bool = False, fresh: bool = False,
+          record_encoder: bool = False):
     """Env, observer, train functions, demos, encoder from a run config (mesh: device mesh for
     data parallelism over worlds, or None). The cheap checks come first: the object meshes, a demo
-    file's hand and physics, then the encoder's weights, before the objects are decomposed (minutes on
-    a cold cache). progress: progress lines of the demo search, the demo features and, on the CPU,
-    of every rollout (``make_train``)."""
+    file's hand and physics, then the encoder's weights (against the run's encoder.json unless fresh, a new
+    run; record_encoder: write the file, ``checkpoint.check_encoder``), before the objects are decomposed
+    (minutes on a cold cache). progress: progress lines of the demo search, the demo features and, on the
+    CPU, of every rollout (``make_train``)."""
     import jax
     import jax.numpy as jnp
 
@@ -197,6 +199,7 @@ def build(config: dict, run_dir: Path, log=print, mesh=None, progress: bool = Fa
     from interrep_mjx.features import uses_vision
     from interrep_mjx.pipeline import build_observer, demo_inputs
     from interrep_mjx.rl import Observer, make_train
+    from interrep_mjx.rl.checkpoint import check_encoder
     from interrep_mjx.vision import make_encoder
 
     train_cfg = train_config(config)
@@ -231,6 +234,7 @@ def build(config: dict, run_dir: Path, log=print, mesh=None, progress: bool = Fa
                                attention="cudnn" if gpu_expected() and config["encoder_kind"] == "vit_s16" else None,
                                image_size=config["image_size"])
         log(f"encoder: {encoder.kind} ({encoder.source}), {jnp.dtype(dtype).name}")
+        check_encoder(run_dir, encoder.source, encoder.variables, fresh=fresh, write=record_encoder)
     objects = None if selected is None else process_objects(selected)
     env = make_env(env_name, objects, env_cfg)
     log(f"env {env_name}: {env.num_objects} objects, {env.action_size} actions, horizon {env.horizon}")
@@ -333,9 +337,7 @@ def load_run(run_dir: str | Path, overrides: dict | None = None, log=lambda m: N
     from interrep_mjx.rl import checkpoint as ck
     run_dir = Path(run_dir)
     config = {**ck.read_config(run_dir), **(overrides or {}), "no_demos": True}  # no demos needed
-    env, observer, fns, _, aux, encoder, _ = build(config, run_dir, log)
-    if encoder is not None:
-        ck.check_encoder(run_dir, encoder.source, encoder.variables)
+    env, observer, fns, _, aux, _, _ = build(config, run_dir, log)
     like, _ = init_runners(fns, observer, env, None, aux, config["seeds"], 0, 0.0, log)
     step, runners = ck.restore_state(run_dir, like)
     return dict(config=config, env=env, observer=observer, fns=fns, runners=runners, aux=aux, iteration=step)

@@ -290,9 +290,8 @@ def _start(args, primary: bool, log) -> Started:
         from jax.sharding import Mesh
         mesh = Mesh(np.array(jax.devices()[:n_dev]), ("worlds",))
         log(f"data parallel over {n_dev} devices ({args.num_envs // n_dev} worlds each)")
-    env, observer, fns, demos, aux, encoder, _ = build(config, run_dir, log, mesh, progress=True)
-    if encoder is not None:  # before the BC: a resume with other weights stops here
-        ck.check_encoder(run_dir, encoder.source, encoder.variables, fresh=not resume, write=primary)
+    env, observer, fns, demos, aux, _, _ = build(config, run_dir, log, mesh, progress=True, fresh=not resume,
+                                                 record_encoder=primary)
     if config["algo"] == "dapg":
         log(f"NPG KL step {fns.npg_delta:g} (train.npg_delta; rl.train.npg_step_size)")
     bc_epochs = 0 if resume or demos is None else args.bc_epochs  # a resume restores the BC'd policy
