@@ -181,3 +181,24 @@ def test_the_encoders_weights_are_checked_on_resume_and_eval(tmp_path):
     assert not (tmp_path / "encoder.json").exists()
     check_encoder(tmp_path, "/tmp/mae", weights, write=True)  # its resume writes it
     assert (tmp_path / "encoder.json").is_file()
+
+
+def test_a_run_refuses_other_encoder_weights_before_it_builds_the_env(tmp_path):
+    """runs.build records the run's encoder and refuses other weights right after making the encoder:
+    the objects are not processed, no env is built."""
+    from interrep_mjx.runs import build
+    from interrep_mjx.vision import make_encoder
+    from interrep_mjx.vision.encoder import save_encoder
+    run, weights = tmp_path / "run", tmp_path / "other_weights"
+    save_encoder(weights, make_encoder("vit_s16", None, image_size=32, seed=1).variables)
+    flags = ["--feature", "interrep", "--image_size", "32", "--no-demos", "--object-names", "sphere_medium",
+             "--num_envs", "2", "--out", str(run)]
+    config = train_module.run_config(train_module.parse_args(flags + ["--encoder", "random"]))
+    lines = []
+    build(config, run, log=lines.append, fresh=True, record_encoder=True)
+    assert json.loads((run / "encoder.json").read_text())["source"] == "random init"
+    assert any(line.startswith("env adroit_grasp") for line in lines)
+    lines.clear()
+    with pytest.raises(CheckpointMismatch, match="not those the run was trained with"):
+        build(dict(config, encoder=str(weights)), run, log=lines.append)
+    assert not any(line.startswith("env ") for line in lines)
