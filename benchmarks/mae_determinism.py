@@ -44,6 +44,12 @@ def weights_summary(path: Path) -> dict:
     return dict(sha256=h.hexdigest(), fingerprint=weights_fingerprint(variables))
 
 
+def max_rel_diff(a, b) -> float:
+    """Largest |a - b| / |a| over two fingerprints."""
+    a, b = np.asarray(a), np.asarray(b)
+    return float(np.max(np.abs(a - b) / (np.abs(a) + 1e-12)))
+
+
 def main():
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--steps", type=int, default=300)
@@ -68,17 +74,15 @@ def main():
     for i in (0, 1):
         curve = json.loads((work / f"run{i}_loss_curve.json").read_text())
         runs.append(dict(loss=curve["loss"], **weights_summary(work / f"run{i}")))
-    fp = [np.asarray(r["fingerprint"]) for r in runs]
     res = dict(device=info, steps=args.steps, batch=args.batch, seed=args.seed, xla_flags=env["XLA_FLAGS"],
                seconds=round(time.time() - t0, 1), loss_equal=runs[0]["loss"] == runs[1]["loss"],
                loss_last=[r["loss"][-1] for r in runs], weights_equal=runs[0]["sha256"] == runs[1]["sha256"],
-               fingerprint_max_rel_diff=float(np.max(np.abs(fp[0] - fp[1]) / (np.abs(fp[0]) + 1e-12))),
+               fingerprint_max_rel_diff=max_rel_diff(runs[0]["fingerprint"], runs[1]["fingerprint"]),
                sha256=runs[0]["sha256"], fingerprint=runs[0]["fingerprint"])
     if args.expect:
         old = json.loads(Path(args.expect).read_text())
         res["expect"] = dict(file=args.expect, device=old["device"]["device"], weights_equal=old["sha256"] == res["sha256"],
-                             fingerprint_max_rel_diff=float(np.max(np.abs(np.asarray(old["fingerprint"]) - fp[0])
-                                                                   / (np.abs(fp[0]) + 1e-12))))
+                             fingerprint_max_rel_diff=max_rel_diff(runs[0]["fingerprint"], old["fingerprint"]))
     print({k: v for k, v in res.items() if k not in ("fingerprint", "device")})
     _common.write_json(f"mae_determinism_{_common.tag(info)}.json", res, args.out)
 
