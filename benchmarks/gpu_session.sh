@@ -49,11 +49,21 @@
 #                embedded set; SYN_NAMES: only these), SYN_CANDIDATES (64) per object x SYN_ROUNDS (4), DART noise
 #                SYN_NOISE (0.01,0.05); DIR/synthesis.npz, synthesis.synthesis.json, synthesis.log. SYN_BG=1 runs it
 #                beside the jobs after it on the same GPU (the script waits for it at the end)
+#   table1       paper Table I (python -m interrep_mjx.experiments.table1) in resumable chunks of T1_MIN minutes
+#                (default 8) on T1_OBJECTS (default .grab/: GRAB's meshes) with the train.py-side flags T1_FLAGS
+#                (e.g. "--iters 60 --features interrep,proprio"). The state lives in T1_DIR (default
+#                benchmarks/results/table1): demos.npz (made in the first chunk by batched synthesis where absent:
+#                e.g. the 30 training objects' file of the synthesis job)
+#                and run.tar.gz (split, every method's config, metrics, evaluations and latest checkpoint). The
+#                encoder is pretrained again in every chunk with the same seed and T1_MAE_STEPS steps (3000) under
+#                deterministic GPU ops, so that every chunk gets the same weights (each run's encoder.json refuses
+#                others); ENCODER=random skips it. DIR/run.tar.gz and DIR/table1.log go back into T1_DIR with
+#                `python benchmarks/protocol_chunk.py DIR --table1`
 #   worlds       the pipeline's rate by worlds per iteration: train.py for ITERS (default 3) iterations at each of
 #                WORLDS (default "1024 512") on the protocol's demos; per size DIR/train_<N>w.log, metrics_<N>w.jsonl,
 #                config_<N>w.json. Iteration 1 compiles; the rest are the steady rate
 set -u
-jobs="throughput flags solver encoder profile hlo physics mae determinism train compare protocol worlds learning synthesis"
+jobs="throughput flags solver encoder profile hlo physics mae determinism train compare protocol table1 worlds learning synthesis"
 usage="usage: gpu_session.sh [--out DIR] JOB... (JOB: $jobs)"
 case "${1:-}" in
   --out) [ $# -ge 2 ] || { echo "$usage"; exit 2; }; OUT=$2; shift 2 ;;
@@ -186,6 +196,39 @@ protocol)
   # the tarball holds the run less its older checkpoints: the latest one is all a resume reads
   latest=$(ls .gpu_live/run/checkpoints | grep -E '^[0-9]+$' | sort -n | tail -n 1)
   tar czf "$OUT/run.tar.gz" -C .gpu_live/run $(cd .gpu_live/run && ls | grep -v '^checkpoints$') "checkpoints/$latest" ;;
+table1)
+  # as protocol: .gpu_live/table1 (a warm machine's last chunk) or the tracked tarball, whichever is further on
+  tdir=${T1_DIR:-benchmarks/results/table1}; work=.gpu_live/table1
+  progress() { cat "$1"/*/metrics.jsonl 2>/dev/null | wc -l; }
+  mkdir -p "$work"
+  if [ -f "$tdir/run.tar.gz" ]; then
+    rm -rf /tmp/carried && mkdir -p /tmp/carried && tar xzf "$tdir/run.tar.gz" -C /tmp/carried
+    if [ "$(progress /tmp/carried)" -gt "$(progress "$work")" ]; then rm -rf "$work" && mv /tmp/carried "$work"; fi
+  fi
+  echo "table1: continuing from $(progress "$work") iterations over all methods"
+  enc=${ENCODER:-mae}
+  if [ "$enc" = mae ]; then
+    XLA_FLAGS="--xla_gpu_deterministic_ops=true" timeout "${T_MAE:-300}" python -m interrep_mjx.vision.pretrain --bf16 \
+       --batch 256 --steps "${T1_MAE_STEPS:-3000}" --seed 0 --out /tmp/mae 2>&1 | quiet | tee "$OUT/pretrain.log"
+    enc=/tmp/mae
+  fi
+  # the demos sit where table1 makes them (<out>/demos.npz), so that every chunk's runs name the same file
+  tracked_demos=0; [ -f "$tdir/demos.npz" ] && tracked_demos=1 && cp "$tdir/demos.npz" "$work/demos.npz"
+  INTERREP_MJX_JAX_CACHE=$PWD/.gpu_live/jax timeout "${T:-540}" python -m interrep_mjx.experiments.table1 \
+     --objects "${T1_OBJECTS:-.grab}" --encoder "$enc" --out "$work" --max_minutes "${T1_MIN:-8}" \
+     ${T1_FLAGS:-} 2>&1 | quiet | tee "$OUT/table1.log"
+  # every method's directory less its older checkpoints (a resume reads the latest); demos.npz once, when new
+  keep=(); for f in "$work"/*; do
+    name=${f#"$work"/}
+    if [ "$name" = demos.npz ] && [ $tracked_demos = 1 ]; then continue; fi
+    if [ -d "$f/checkpoints" ]; then
+      latest=$(ls "$f/checkpoints" | grep -E '^[0-9]+$' | sort -n | tail -n 1)
+      keep+=($(cd "$work" && ls -d "$name"/* | grep -v "^$name/checkpoints$") ${latest:+"$name/checkpoints/$latest"})
+    else
+      keep+=("$name")
+    fi
+  done
+  tar czf "$OUT/run.tar.gz" -C "$work" "${keep[@]}" ;;
 learning)
   ldemos=${LEARN_DEMOS:-benchmarks/results/learning/demos.npz}
   lobjects=$(python3 -c "import numpy as np, sys; z = np.load(sys.argv[1]); print(','.join(sorted({str(z['object_names'][i]) for i in z['object_id']})))" "$ldemos")

@@ -1,20 +1,27 @@
-"""Take one protocol chunk back into the repo: the files a `gpu_session.sh protocol` call returned
-(run.tar.gz, train.log) become the tracked run state and its record.
+"""Take one chunk of a resumable GPU job back into the repo: the files a `gpu_session.sh protocol`
+(or `table1`) call returned become the tracked run state and its record.
 
-    python benchmarks/protocol_chunk.py /work/.device/N [--note "fresh machine"]
+    python benchmarks/protocol_chunk.py FILES_DIR [--note "fresh machine"]
+    python benchmarks/protocol_chunk.py FILES_DIR --table1 [--state-dir benchmarks/results/table1]
 
-What it writes, under --protocol-dir (default benchmarks/results/protocol_512w):
+protocol, under --protocol-dir (default benchmarks/results/protocol_512w):
   run.tar.gz        the returned run directory (latest checkpoint): the next chunk continues from it
   metrics.jsonl, config.json   copied out of the tarball; its curves.png goes to --curve
   train.log         the chunk's log appended under "=== chunk K (date, device[, note]) ==="
-and prints the run's progress (iterations, env steps, share of the 14.4 M protocol).
-No jax or mujoco needed; refuses a tarball with fewer iterations than the tracked one.
+table1, under --state-dir (default benchmarks/results/table1):
+  run.tar.gz        every method's run directory (latest checkpoint), less demos.npz
+  demos.npz         taken out of the tarball where the chunk made it
+  split.json, table1.{json,md}, curves.png and each method's metrics.jsonl, config.json, eval_*.json
+  table1.log        the chunk's log, appended as above
+and prints the progress (iterations, env steps). No jax or mujoco needed; refuses a tarball with fewer
+iterations than the tracked one.
 """
 
 from __future__ import annotations
 
 import argparse
 import datetime
+import io
 import json
 import re
 import shutil
@@ -52,11 +59,32 @@ def device_of(log: str) -> str:
     return m.group(1) if m else "unknown device"
 
 
-def take_chunk(files_at: Path, protocol_dir: Path, curve: Path, note: str = "", date: str | None = None) -> dict:
-    """Merges one returned chunk into protocol_dir; returns the run's progress."""
-    tar_path, log_path = files_at / "run.tar.gz", files_at / "train.log"
+def _append_record(record: Path, log: str, note: str, date: str | None) -> int:
+    """Appends a chunk's log to record under "=== chunk K (date, device[, note]) ==="; returns K."""
+    previous = record.read_text() if record.is_file() else ""
+    k = previous.count("=== chunk ") + 1
+    head = ", ".join(x for x in (date or datetime.date.today().isoformat(), device_of(log), note) if x)
+    with open(record, "a") as f:
+        f.write(f"=== chunk {k} ({head}) ===\n{log}")
+    return k
+
+
+def _returned(files_at: Path, log_name: str) -> tuple[Path, str]:
+    tar_path = files_at / "run.tar.gz"
     if not tar_path.is_file():
         raise SystemExit(f"{tar_path}: no run.tar.gz (did the call finish? a call taken back returns nothing)")
+    log_path = files_at / log_name
+    return tar_path, log_path.read_text() if log_path.is_file() else ""
+
+
+def _env_steps(config: bytes, iterations: int) -> int:
+    cfg = json.loads(config)  # a null horizon: the env's own
+    return iterations * int(cfg["num_envs"]) * int(cfg.get("horizon") or env_config(cfg).horizon)
+
+
+def take_chunk(files_at: Path, protocol_dir: Path, curve: Path, note: str = "", date: str | None = None) -> dict:
+    """Merges one returned protocol chunk into protocol_dir; returns the run's progress."""
+    tar_path, log = _returned(files_at, "train.log")
     with tarfile.open(tar_path) as tar:
         metrics, config, png = (_member(tar, n) for n in ("metrics.jsonl", "config.json", "curves.png"))
     if metrics is None or config is None:
@@ -69,7 +97,6 @@ def take_chunk(files_at: Path, protocol_dir: Path, curve: Path, note: str = "", 
     done = _iterations(metrics)
     if done < before:
         raise SystemExit(f"{tar_path} holds {done} iterations, the tracked run {before}: refusing to go back")
-    log = log_path.read_text() if log_path.is_file() else ""
     protocol_dir.mkdir(parents=True, exist_ok=True)
     shutil.copyfile(tar_path, tracked)
     (protocol_dir / "metrics.jsonl").write_bytes(metrics)
@@ -77,28 +104,80 @@ def take_chunk(files_at: Path, protocol_dir: Path, curve: Path, note: str = "", 
     if png is not None:
         curve.parent.mkdir(parents=True, exist_ok=True)
         curve.write_bytes(png)
-    record = protocol_dir / "train.log"
-    previous = record.read_text() if record.is_file() else ""
-    k = previous.count("=== chunk ") + 1
-    date = date or datetime.date.today().isoformat()
-    head = ", ".join(x for x in (date, device_of(log), note) if x)
-    with open(record, "a") as f:
-        f.write(f"=== chunk {k} ({head}) ===\n{log}")
-    cfg = json.loads(config)
-    iters, envs = int(cfg["iters"]), int(cfg["num_envs"])
-    steps = done * envs * int(cfg.get("horizon") or env_config(cfg).horizon)  # null: the env's own horizon
+    k = _append_record(protocol_dir / "train.log", log, note, date)
+    iters, steps = int(json.loads(config)["iters"]), _env_steps(config, done)
     return dict(chunk=k, iterations=done, of=iters, new_iterations=done - before, env_steps=steps,
                 protocol_share=steps / PROTOCOL_ENV_STEPS, finished=done >= iters)
+
+
+TABLE1_FILES = ("split.json", "table1.json", "table1.md", "curves.png")
+RUN_FILES = re.compile(r"^(?:\./)?([^/]+)/(metrics\.jsonl|config\.json|eval_[^/]+\.json)$")
+
+
+def _runs(tar: tarfile.TarFile) -> dict[str, dict[str, bytes]]:
+    """{method: {file name: bytes}} of the run files (RUN_FILES) in a table1 tarball."""
+    runs: dict[str, dict[str, bytes]] = {}
+    for m in tar.getmembers():
+        hit = RUN_FILES.match(m.name)
+        if hit and m.isfile():
+            runs.setdefault(hit.group(1), {})[hit.group(2)] = tar.extractfile(m).read()
+    return {name: files for name, files in runs.items() if "metrics.jsonl" in files}
+
+
+def take_table1_chunk(files_at: Path, state_dir: Path, note: str = "", date: str | None = None) -> dict:
+    """Merges one returned `gpu_session.sh table1` chunk into state_dir; returns each method's progress."""
+    tar_path, log = _returned(files_at, "table1.log")
+    tracked = state_dir / "run.tar.gz"
+    before = 0
+    if tracked.is_file():
+        with tarfile.open(tracked) as tar:
+            before = sum(_iterations(f["metrics.jsonl"]) for f in _runs(tar).values())
+    state_dir.mkdir(parents=True, exist_ok=True)
+    with tarfile.open(tar_path) as tar:
+        runs = _runs(tar)
+        done = sum(_iterations(f["metrics.jsonl"]) for f in runs.values())
+        if done < before:
+            raise SystemExit(f"{tar_path} holds {done} iterations, the tracked runs {before}: refusing to go back")
+        tops = {n: _member(tar, n) for n in TABLE1_FILES + ("demos.npz",)}
+        # the tracked tarball: the returned one less demos.npz, which is tracked on its own
+        buf = io.BytesIO()
+        with tarfile.open(fileobj=buf, mode="w:gz") as out:
+            for m in tar.getmembers():
+                if m.name.lstrip("./") != "demos.npz":
+                    out.addfile(m, tar.extractfile(m) if m.isfile() else None)
+    demos = tops.pop("demos.npz")
+    if demos is not None and not (state_dir / "demos.npz").is_file():
+        (state_dir / "demos.npz").write_bytes(demos)
+    tracked.write_bytes(buf.getvalue())
+    for name, data in tops.items():
+        if data is not None:
+            (state_dir / name).write_bytes(data)
+    for run, files in runs.items():
+        (state_dir / run).mkdir(exist_ok=True)
+        for name, data in files.items():
+            (state_dir / run / name).write_bytes(data)
+    k = _append_record(state_dir / "table1.log", log, note, date)
+    progress = {}
+    for run, files in runs.items():
+        n = _iterations(files["metrics.jsonl"])
+        cfg = json.loads(files["config.json"]) if "config.json" in files else {}
+        progress[run] = dict(iterations=n, of=cfg.get("iters"),
+                             env_steps=_env_steps(files["config.json"], n) if cfg else None)
+    table = json.loads(tops["table1.json"]) if tops["table1.json"] else {}
+    return dict(chunk=k, new_iterations=done - before, runs=progress, finished=bool(table.get("complete")))
 
 
 def main(argv: list[str] | None = None) -> dict:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("files_at", type=Path, help="the folder the device call's files came back to")
+    p.add_argument("--table1", action="store_true", help="a `gpu_session.sh table1` chunk (else protocol)")
+    p.add_argument("--state-dir", type=Path, default=ROOT / "benchmarks/results/table1", help="with --table1")
     p.add_argument("--protocol-dir", type=Path, default=ROOT / "benchmarks/results/protocol_512w")
     p.add_argument("--curve", type=Path, default=ROOT / "docs/protocol_512w.png")
     p.add_argument("--note", default="", help="added to the chunk's header, e.g. 'warm machine'")
     args = p.parse_args(argv)
-    out = take_chunk(args.files_at, args.protocol_dir, args.curve, args.note)
+    out = (take_table1_chunk(args.files_at, args.state_dir, args.note) if args.table1
+           else take_chunk(args.files_at, args.protocol_dir, args.curve, args.note))
     print(json.dumps(out), file=sys.stdout)
     return out
 

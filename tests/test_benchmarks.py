@@ -81,19 +81,37 @@ def test_physics_settings_are_env_configs_with_a_10ms_control_step(pp):
         assert merged["timestep"] * merged["frame_skip"] == pytest.approx(0.01), name
 
 
-def _chunk(folder: Path, iterations: int, device: str = "NVIDIA H100 80GB HBM3", hand: str = "adroit") -> Path:
-    """A returned protocol chunk: run.tar.gz ('./'-prefixed, as `tar -C dir .` writes) and train.log."""
+def _returned(folder: Path, files: dict[str, str], log_name: str, device: str) -> Path:
+    """A returned chunk: run.tar.gz of files and the job's log naming the device."""
     folder.mkdir(parents=True)
-    config = dict(task="grasp", hand=hand, iters=141, num_envs=512, horizon=None)
-    files = {"./metrics.jsonl": "".join(json.dumps(dict(iteration=i + 1)) + "\n" for i in range(iterations)),
-             "./config.json": json.dumps(config), "./curves.png": "png"}
     with tarfile.open(folder / "run.tar.gz", "w:gz") as tar:
         for name, text in files.items():
             info = tarfile.TarInfo(name)
             info.size = len(text.encode())
             tar.addfile(info, io.BytesIO(text.encode()))
-    (folder / "train.log").write_text(f"[train] device: {device} x 1 in 1 process(es); run dir /x\n[train] iter 5/141\n")
+    (folder / log_name).write_text(f"[train] device: {device} x 1 in 1 process(es); run dir /x\n[train] iter 5/141\n")
     return folder
+
+
+_metrics = lambda n: "".join(json.dumps(dict(iteration=i + 1)) + "\n" for i in range(n))
+
+
+def _chunk(folder: Path, iterations: int, device: str = "NVIDIA H100 80GB HBM3", hand: str = "adroit") -> Path:
+    """A returned protocol chunk: run.tar.gz ('./'-prefixed, as `tar -C dir .` writes) and train.log."""
+    config = dict(task="grasp", hand=hand, iters=141, num_envs=512, horizon=None)
+    files = {"./metrics.jsonl": _metrics(iterations), "./config.json": json.dumps(config), "./curves.png": "png"}
+    return _returned(folder, files, "train.log", device)
+
+
+def _table1_chunk(folder: Path, done: dict[str, int], demos: bool, complete: bool = False) -> Path:
+    """A returned table1 chunk: method directories (as the job's tar names them), split and table."""
+    files = {"split.json": "{}", "table1.json": json.dumps(dict(complete=complete)), "table1.md": "| t |"}
+    files.update({"demos.npz": "demos"} if demos else {})
+    for name, n in done.items():
+        config = dict(task="grasp", hand="adroit", iters=60, num_envs=80, horizon=None)
+        files.update({f"{name}/metrics.jsonl": _metrics(n), f"{name}/config.json": json.dumps(config),
+                      f"{name}/checkpoints/{n}/state": "ckpt"})
+    return _returned(folder, files, "table1.log", "NVIDIA H200")
 
 
 @pytest.fixture
@@ -121,3 +139,24 @@ def test_protocol_chunk_merges_in_order_and_refuses_to_go_back(pc, tmp_path):
     # a null horizon counts the env's own: 60 steps for the Allegro protocol
     allegro = pc.take_chunk(_chunk(tmp_path / "a1", 10, hand="allegro"), tmp_path / "allegro", curve)
     assert allegro["env_steps"] == 10 * 512 * 60
+
+
+def test_table1_chunk_keeps_demos_apart_and_refuses_to_go_back(pc, tmp_path):
+    dest = tmp_path / "table1"
+    first = pc.take_table1_chunk(_table1_chunk(tmp_path / "c1", dict(interrep=60, mvp_glo=12), demos=True), dest,
+                                 date="2026-12-18")
+    assert first == dict(chunk=1, new_iterations=72, finished=False,
+                         runs=dict(interrep=dict(iterations=60, of=60, env_steps=60 * 80 * 200),
+                                   mvp_glo=dict(iterations=12, of=60, env_steps=12 * 80 * 200)))
+    assert (dest / "demos.npz").read_text() == "demos" and (dest / "table1.md").read_text() == "| t |"
+    assert len((dest / "mvp_glo" / "metrics.jsonl").read_text().splitlines()) == 12
+    with tarfile.open(dest / "run.tar.gz") as tar:  # the tracked state holds the checkpoints, not the demos
+        names = tar.getnames()
+    assert "demos.npz" not in names and "interrep/checkpoints/60/state" in names
+    second = pc.take_table1_chunk(_table1_chunk(tmp_path / "c2", dict(interrep=60, mvp_glo=60), demos=False,
+                                                complete=True), dest)
+    assert second["chunk"] == 2 and second["new_iterations"] == 48 and second["finished"]
+    assert (dest / "demos.npz").read_text() == "demos"
+    assert "=== chunk 2 (" in (dest / "table1.log").read_text()
+    with pytest.raises(SystemExit, match="refusing to go back"):
+        pc.take_table1_chunk(_table1_chunk(tmp_path / "c3", dict(interrep=60), demos=False), dest)
