@@ -1,8 +1,11 @@
 """Demonstrations from a trained policy (a learned expert, e.g. a run of the ``state`` feature):
-its deterministic episodes (the mean action) that meet the env's success criterion, at random
-placements of every object of the run. They are closed-loop demos, one per successful episode.
+its episodes that meet the env's success criterion, at random placements of every object of the run.
+They are closed-loop demos, one per successful episode. By default the episodes are deterministic
+(the mean action); with --noisy the expert acts under its own exploration noise and each step's
+label is its mean action there (DART: demos that show how to come back from the states a noisy
+policy reaches).
 
-  python -m interrep_mjx.demos.expert RUN --out demos.npz [--episodes 32 --keep 16] [--mix other.npz ...]
+  python -m interrep_mjx.demos.expert RUN --out demos.npz [--episodes 32 --keep 16] [--noisy] [--mix other.npz ...]
 
 ``--mix`` adds other demo sets (e.g. synthesised ones) to the file; each demo keeps its source.
 """
@@ -20,14 +23,17 @@ from interrep_mjx.demos.dataset import DemoSet, load_demos, merge_demos, save_de
 from interrep_mjx.demos.generate import demo_meta
 from interrep_mjx.demos.scripted import rollouts_in_batches
 from interrep_mjx.progress import Progress
+from interrep_mjx.rl.networks import LOG_STD_MIN, action_dist
 from interrep_mjx.rl.rollout import collect
 
 
 def policy_demos(loaded: dict, episodes: int = 32, keep: int = 16, seed: int = 0, batch: int = 256,
-                 source: str = "", log=print) -> DemoSet:
-    """The successful deterministic episodes of a loaded run (``runs.load_run``; its first seed), at
-    most ``keep`` per object, from ``episodes`` per object; meta records the run (``source``, its
-    directory), its feature and iteration, and the per-object success rates."""
+                 source: str = "", noisy: bool = False, log=print) -> DemoSet:
+    """The successful episodes of a loaded run (``runs.load_run``; its first seed), at most ``keep``
+    per object, from ``episodes`` per object: deterministic, or with ``noisy`` under the policy's own
+    noise, labelled with its mean action at each visited state. meta records the run (``source``, its
+    directory), its feature and iteration, the per-object success rates and, with ``noisy``, the
+    policy's mean noise std on the arm and hand actions."""
     env, observer, fns, aux = loaded["env"], loaded["observer"], loaded["fns"], loaded["aux"]
     runner = jax.tree.map(lambda x: x[0], loaded["runners"])
     names = list(env.bank.names)
@@ -35,8 +41,9 @@ def policy_demos(loaded: dict, episodes: int = 32, keep: int = 16, seed: int = 0
 
     def run(key, object_ids, _):
         trs, final = collect(env, observer, fns.nets, runner.params, runner.norm, key, object_ids.shape[0],
-                             object_ids, deterministic=True, aux=aux)
-        return final, dict(qpos=trs.qpos, f_pro=trs.pro, action=jnp.clip(trs.action, -1.0, 1.0),
+                             object_ids, deterministic=not noisy, aux=aux)
+        label = action_dist(fns.nets, runner.params, runner.norm, trs.pro, trs.vis)[0] if noisy else trs.action
+        return final, dict(qpos=trs.qpos, f_pro=trs.pro, action=jnp.clip(label, -1.0, 1.0),
                            lift=trs.metrics["lift_height"])
 
     progress = Progress("policy demos: episodes", len(ids), log, every_s=0.0)
@@ -45,7 +52,10 @@ def policy_demos(loaded: dict, episodes: int = 32, keep: int = 16, seed: int = 0
     rates = {n: float(out["success"][ids == i].mean()) for i, n in enumerate(names)}
     chosen = np.concatenate([np.flatnonzero(out["success"] & (ids == i))[:keep] for i in range(len(names))])
     config = loaded["config"]
-    meta = demo_meta(env, "policy", rates, episodes, None, policy=dict(
+    std = np.exp(np.maximum(np.asarray(runner.params["log_std"]), LOG_STD_MIN))
+    arm = env.num_arm
+    noise = (float(std[:arm].mean()), float(std[arm:].mean())) if noisy else None
+    meta = demo_meta(env, "policy", rates, episodes, noise, policy=dict(
         run=source, feature=config["feature"], algo=config["algo"], iteration=int(loaded["iteration"])))
     return DemoSet(names, ids[chosen].astype(np.int32), out["qpos"][chosen], out["f_pro"][chosen],
                    out["action"][chosen], out["success"][chosen], meta)
@@ -68,6 +78,7 @@ def _expert_main(argv: list[str]) -> None:
     p.add_argument("--keep", type=int, default=16, help="demos kept per object")
     p.add_argument("--batch", type=int, default=256, help="worlds per rollout call")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--noisy", action="store_true", help="act under the policy's noise, label with its mean")
     p.add_argument("--mix", nargs="*", default=[], help="demo files to merge with the policy's demos")
     add_debug_flag(p)
     args = p.parse_args(argv)
@@ -77,7 +88,8 @@ def _expert_main(argv: list[str]) -> None:
     loaded = load_run(args.run, log=log)
     if not hasattr(loaded["env"], "bank"):
         p.error(f"{args.run}: a {loaded['config']['task']} run; policy demos need a grasp task")
-    demos = policy_demos(loaded, args.episodes, args.keep, args.seed, args.batch, source=args.run, log=log)
+    demos = policy_demos(loaded, args.episodes, args.keep, args.seed, args.batch, source=args.run,
+                         noisy=args.noisy, log=log)
     for name, rate in demos.meta["success_rate"].items():
         print(f"{name:24s} policy success {100 * rate:5.1f} %")
     if others:
