@@ -50,12 +50,12 @@
 #                SYN_NOISE (0.01,0.05); DIR/synthesis.npz, synthesis.synthesis.json, synthesis.log. SYN_BG=1 runs it
 #                beside the jobs after it on the same GPU (the script waits for it at the end)
 #   table1       paper Table I (python -m interrep_mjx.experiments.table1) in resumable chunks of T1_MIN minutes
-#                (default 8) on T1_OBJECTS (default .grab/: GRAB's meshes) with the train.py-side flags T1_FLAGS
+#                (default 5; with the pretraining ~9.5 min in all) on T1_OBJECTS (default .grab/: GRAB's meshes) with the train.py-side flags T1_FLAGS
 #                (e.g. "--iters 60 --features interrep,proprio"). The state lives in T1_DIR (default
 #                benchmarks/results/table1): demos.npz (made in the first chunk by batched synthesis where absent:
 #                e.g. the 30 training objects' file of the synthesis job)
 #                and run.tar.gz (split, every method's config, metrics, evaluations and latest checkpoint). The
-#                encoder is pretrained again in every chunk with the same seed and T1_MAE_STEPS steps (3000) under
+#                encoder is pretrained again in every chunk with the same seed and T1_MAE_STEPS steps (2500) under
 #                deterministic GPU ops, so that every chunk gets the same weights (each run's encoder.json refuses
 #                others); ENCODER=random skips it. DIR/run.tar.gz and DIR/table1.log go back into T1_DIR with
 #                `python benchmarks/protocol_chunk.py DIR --table1`
@@ -208,14 +208,14 @@ table1)
   echo "table1: continuing from $(progress "$work") iterations over all methods"
   enc=${ENCODER:-mae}
   if [ "$enc" = mae ]; then
-    XLA_FLAGS="--xla_gpu_deterministic_ops=true" timeout "${T_MAE:-300}" python -m interrep_mjx.vision.pretrain --bf16 \
-       --batch 256 --steps "${T1_MAE_STEPS:-3000}" --seed 0 --out /tmp/mae 2>&1 | quiet | tee "$OUT/pretrain.log"
+    XLA_FLAGS="--xla_gpu_deterministic_ops=true" timeout "${T_MAE:-240}" python -m interrep_mjx.vision.pretrain --bf16 \
+       --batch 256 --steps "${T1_MAE_STEPS:-2500}" --seed 0 --out /tmp/mae 2>&1 | quiet | tee "$OUT/pretrain.log"
     enc=/tmp/mae
   fi
   # the demos sit where table1 makes them (<out>/demos.npz), so that every chunk's runs name the same file
   tracked_demos=0; [ -f "$tdir/demos.npz" ] && tracked_demos=1 && cp "$tdir/demos.npz" "$work/demos.npz"
-  INTERREP_MJX_JAX_CACHE=$PWD/.gpu_live/jax timeout "${T:-540}" python -m interrep_mjx.experiments.table1 \
-     --objects "${T1_OBJECTS:-.grab}" --encoder "$enc" --out "$work" --max_minutes "${T1_MIN:-8}" \
+  INTERREP_MJX_JAX_CACHE=$PWD/.gpu_live/jax timeout "${T:-360}" python -m interrep_mjx.experiments.table1 \
+     --objects "${T1_OBJECTS:-.grab}" --encoder "$enc" --out "$work" --max_minutes "${T1_MIN:-5}" \
      ${T1_FLAGS:-} 2>&1 | quiet | tee "$OUT/table1.log"
   # every method's directory less its older checkpoints (a resume reads the latest); demos.npz once, when new
   keep=(); for f in "$work"/*; do
