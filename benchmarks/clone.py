@@ -4,13 +4,16 @@
   python benchmarks/clone.py --demos D.npz --bc 1e-5:200,1e-3:300 --noise 0:0,0.01:0.05,0.03:0.1 --feature state
   python benchmarks/clone.py --demos D.npz --feature interrep --encoder random --image_size 64 --no-replay \
       --bc 1e-3:300,1e-3:300:wd=0.1,1e-3:300:noise=0.5
+  python benchmarks/clone.py --demos D.npz --feature interrep ... --starts random:32 --seeds 0,1,2
 
 For every noise level (std of Gaussian noise on the arm and hand actions, in [-1, 1] action units):
 * replay: the demos' recorded actions, open loop, from each demo's own start (object, placement, yaw);
 * clone: for every BC setting (lr:epochs[:wd=W][:noise=S], batch 64: Adam's rate, epochs, AdamW's weight
   decay, Gaussian noise on f_vis in normaliser stds), a policy cloned on the demos with the given feature
   (visual ones rendered and encoded as the rollouts do), then run closed loop from the same starts, its mean
-  action plus the noise.
+  action plus the noise; or, with --starts random:N, from N random placements of the demos' objects (the
+  same N for every demo file: clones of different demo sets compare there). --seeds: one clone per seed
+  (initialisation and minibatch order), in one process; each setting's success is also their mean.
 Success is the env's criterion. The object set is the demos' objects, the env's arm action mapping
 the demos' (meta "action_mapping", absolute where not recorded). One CPU core or one GPU.
 """
@@ -32,7 +35,7 @@ from interrep_mjx.demos.bc import behaviour_clone
 from interrep_mjx.demos.dataset import load_demos, remap_objects
 from interrep_mjx.envs import make_env
 from interrep_mjx.features import uses_vision
-from interrep_mjx.pipeline import build_observer, demo_inputs, demo_starts
+from interrep_mjx.pipeline import build_observer, demo_inputs, demo_starts, random_starts
 from interrep_mjx.rl import Normalizer, make_networks
 from interrep_mjx.rl.networks import action_dist, init_params
 from interrep_mjx.rl.rollout import collect
@@ -82,11 +85,17 @@ def main(argv=None) -> dict:
     p.add_argument("--bc", default="1e-5:200,1e-3:300",
                    help="BC settings lr:epochs[:wd=W][:noise=S], comma list ('' for none)")
     p.add_argument("--noise", default="0:0,0.01:0.05,0.03:0.1", help="noise levels arm:hand, comma list")
-    p.add_argument("--seed", type=int, default=0, help="the clones' initialisation and minibatch order")
+    p.add_argument("--seeds", "--seed", default="0", help="comma list: one clone per seed (initialisation, "
+                   "minibatch order)")
+    p.add_argument("--starts", default="demos", help="the clones' episodes: 'demos' (their starts) or 'random:N'")
     p.add_argument("--repeats", type=int, default=3, help="noise draws per noisy level")
     p.add_argument("--no-replay", action="store_true")
     p.add_argument("--out", default=None, help="JSON output (default: benchmarks/results/clone_<device>.json)")
     args = p.parse_args(argv)
+    seeds = [int(v) for v in args.seeds.split(",")]
+    kind, _, count = args.starts.partition(":")
+    if kind not in ("demos", "random") or (kind == "random") != count.isdigit():
+        p.error(f"--starts: 'demos' or 'random:N', got {args.starts!r}")
     raw = load_demos(args.demos)
     if args.object_names:  # only the demos of these objects
         keep = set(args.object_names.split(","))
@@ -100,7 +109,7 @@ def main(argv=None) -> dict:
     starts, n = demo_starts(env, demos), len(demos)
     noises = _pairs(args.noise)
     out = dict(device=_common.device_info(), demos=args.demos, demo_meta=demos.meta, num_demos=n, objects=names,
-               feature=args.feature, seed=args.seed, replay={}, clone={})
+               feature=args.feature, seeds=seeds, starts=args.starts, replay={}, clone={})
 
     def draws(fn, arm, hand):
         reps = 1 if arm == hand == 0 else args.repeats
@@ -133,24 +142,29 @@ def main(argv=None) -> dict:
     samples = demo_inputs(env, observer, demos, aux, jax.random.PRNGKey(7))
     nets = make_networks(env.action_size)
     norm = Normalizer.fit(samples.pro, samples.vis)
-    run = clone_rollout(env, observer, nets, norm, starts, aux)
+    eval_starts = starts if kind == "demos" else random_starts(env, jax.random.PRNGKey(99), int(count))
+    run = clone_rollout(env, observer, nets, norm, eval_starts, aux)
     for text, setting in _bc_settings(args.bc):
-        t0 = time.time()
-        p0 = init_params(nets, jax.random.PRNGKey(2 * args.seed), observer.pro_dim, observer.vis_dim, env.action_size)
-        params, losses = jax.jit(lambda p: behaviour_clone(
-            nets, p, norm, samples, jax.random.PRNGKey(2 * args.seed + 1), setting["epochs"], 64, setting["lr"],
-            weight_decay=setting["weight_decay"], vis_noise=setting["vis_noise"]))(p0)
-        mean, _ = action_dist(nets, params, norm, samples.pro, samples.vis)
-        err = np.asarray(mean - samples.action)
-        row = dict(setting, loss_first=float(losses[0]), loss_last=float(losses[-1]),
-                   rms_arm=float(np.sqrt((err[:, :env.num_arm] ** 2).mean())),
-                   rms_hand=float(np.sqrt((err[:, env.num_arm:] ** 2).mean())), bc_s=time.time() - t0, success={})
-
-        for arm, hand in noises:
-            row["success"][f"{arm}:{hand}"] = rate = draws(functools.partial(run, params), arm, hand)
-            print(f"clone {text} (rms arm {row['rms_arm']:.4f}, hand {row['rms_hand']:.4f}), "
-                  f"noise {arm}/{hand}: success {100 * rate:.1f} %", flush=True)
-        out["clone"][text] = row
+        clone = jax.jit(lambda p, k: behaviour_clone(
+            nets, p, norm, samples, k, setting["epochs"], 64, setting["lr"],
+            weight_decay=setting["weight_decay"], vis_noise=setting["vis_noise"]))
+        per_seed = {}
+        for seed in seeds:
+            t0 = time.time()
+            p0 = init_params(nets, jax.random.PRNGKey(2 * seed), observer.pro_dim, observer.vis_dim, env.action_size)
+            params, losses = clone(p0, jax.random.PRNGKey(2 * seed + 1))
+            mean, _ = action_dist(nets, params, norm, samples.pro, samples.vis)
+            err = np.asarray(mean - samples.action)
+            row = dict(loss_first=float(losses[0]), loss_last=float(losses[-1]),
+                       rms_arm=float(np.sqrt((err[:, :env.num_arm] ** 2).mean())),
+                       rms_hand=float(np.sqrt((err[:, env.num_arm:] ** 2).mean())), bc_s=time.time() - t0, success={})
+            for arm, hand in noises:
+                row["success"][f"{arm}:{hand}"] = rate = draws(functools.partial(run, params), arm, hand)
+                print(f"clone {text} seed {seed} (rms arm {row['rms_arm']:.4f}, hand {row['rms_hand']:.4f}), "
+                      f"noise {arm}/{hand}: success {100 * rate:.1f} %", flush=True)
+            per_seed[str(seed)] = row
+        out["clone"][text] = dict(setting, per_seed=per_seed, success={
+            k: float(np.mean([r["success"][k] for r in per_seed.values()])) for k in per_seed[str(seeds[0])]["success"]})
     path = Path(args.out) if args.out else _common.RESULTS / f"clone_{_common.tag(out['device'])}.json"
     _common.write_json(path.name, out, path.parent)
     return out

@@ -84,3 +84,12 @@ def demo_starts(env, demos: DemoSet) -> Starts:
     """The episode starts (object, placement) of a DemoSet's demos, for ``collect(starts=...)``."""
     xy, yaw = jax.vmap(env.placement)(jnp.asarray(demos.qpos[:, 0]))
     return Starts(jnp.asarray(demos.object_id, jnp.int32), xy, yaw)
+
+
+def random_starts(env, key: jax.Array, n: int) -> Starts:
+    """n random episode starts of a grasp env, its objects in turn (object i % num_objects), placed as
+    ``env.reset`` places them: the same n starts for every policy evaluated with the same key."""
+    ids = jnp.arange(n) % env.num_objects
+    placed = jax.vmap(env.reset)(jax.random.split(key, n), ids)
+    xy, yaw = jax.vmap(env.placement)(placed.data.qpos)
+    return Starts(ids.astype(jnp.int32), xy, yaw)

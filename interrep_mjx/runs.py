@@ -310,16 +310,12 @@ def bc_check(fns, env, runners, demos, aux, num_envs: int, key, progress: bool =
     bc/success_demo_starts, bc/success_random. progress: the rollout's progress lines on the CPU."""
     import jax
     import jax.numpy as jnp
-    from interrep_mjx.rl.rollout import Starts
+    from interrep_mjx.pipeline import random_starts
 
-    n_random = min(num_envs, BC_CHECK_WORLDS)
-    ids = jnp.arange(n_random) % env.num_objects
     d = demos.starts
     with _busy("[train] BC check", print, progress):
-        placed = jax.vmap(env.reset)(jax.random.split(jax.random.fold_in(key, 1), n_random), ids)
-        xy, yaw = jax.vmap(env.placement)(placed.data.qpos)
-        starts = Starts(jnp.concatenate([d.object_id, ids]), jnp.concatenate([d.xy, xy]),
-                        jnp.concatenate([d.yaw, yaw]))
+        placed = random_starts(env, jax.random.fold_in(key, 1), min(num_envs, BC_CHECK_WORLDS))
+        starts = jax.tree.map(lambda a, b: jnp.concatenate([a, b]), d, placed)
 
         @jax.jit
         def run(r):

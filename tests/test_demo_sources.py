@@ -60,34 +60,70 @@ def test_search_improves_its_score_over_rounds(env):
     assert demos.meta["generator"] == "cem_grasp_synthesis" and demos.meta["hand"] == "adroit"
 
 
-@pytest.mark.timeout(900)  # the policy's rollout and the replay compile: ~6 min on a loaded CPU core
-def test_policy_demos_replay_to_success():
-    """The committed CPU state-feature run (61.5 % deterministic success) as a learned expert on two
-    of its objects: its successful episodes become demos, and each demo's actions, replayed open loop
-    from its start in a fresh world, succeed again (the demo is the episode, not an approximation)."""
-    import jax
-    import jax.numpy as jnp
-
-    from interrep_mjx.demos.expert import policy_demos
-    from interrep_mjx.pipeline import demo_starts
+@pytest.fixture(scope="module")
+def expert_run():
+    """The committed CPU state-feature run (61.5 % deterministic success), on two of its objects."""
     from interrep_mjx.runs import load_run
 
     run = Path(__file__).resolve().parents[1] / "benchmarks/results/learning/cpu_chunk2/default"
-    loaded = load_run(run, dict(objects="embedded", object_names=["sphere_medium", "torus_small"],
-                                protocol_objects=False))
-    demos = policy_demos(loaded, episodes=3, keep=2, source=str(run), log=lambda m: None)
-    env = loaded["env"]
-    assert 1 <= len(demos) <= 4 and demos.meta["generator"] == "policy"
-    assert demos.meta["policy"]["feature"] == "state" and demos.meta["policy"]["iteration"] == 84
-    assert set(demos.meta["success_rate"]) == {"sphere_medium", "torus_small"}
-    assert demos.qpos.shape == (len(demos), env.horizon, env.mj_model.nq)
-    starts = demo_starts(env, demos)
+    return run, load_run(run, dict(objects="embedded", object_names=["sphere_medium", "torus_small"],
+                                   protocol_objects=False))
+
+
+def _replay(env, demos, labels):
+    """Each demo's labels, open loop from its start in a fresh world: (success (D,), qpos (D, T, nq))."""
+    import jax
+    import jax.numpy as jnp
+
+    from interrep_mjx.pipeline import demo_starts
 
     def replay(key, start, actions):
         state = env.reset_to(key, *start)
-        final, _ = jax.lax.scan(lambda s, a: (env.step(s, a), None), state, actions)
-        return final.metrics["success"]
+        final, qpos = jax.lax.scan(lambda s, a: (env.step(s, a), s.data.qpos), state, actions)
+        return final.metrics["success"], qpos
 
     keys = jax.random.split(jax.random.PRNGKey(0), len(demos))
-    success = jax.jit(jax.vmap(replay))(keys, starts, jnp.asarray(demos.action))
-    assert np.asarray(success).all()
+    return jax.tree.map(np.asarray, jax.jit(jax.vmap(replay))(keys, demo_starts(env, demos), jnp.asarray(labels)))
+
+
+@pytest.mark.timeout(900)  # the policy's rollout and the replay compile: ~6 min on a loaded CPU core
+def test_policy_demos_replay_to_success(expert_run):
+    """The learned expert's successful episodes become demos, and each demo's actions, replayed open
+    loop from its start in a fresh world, succeed again (the demo is the episode, not an approximation)."""
+    from interrep_mjx.demos.expert import policy_demos
+
+    run, loaded = expert_run
+    demos = policy_demos(loaded, episodes=3, keep=2, source=str(run), log=lambda m: None)
+    env = loaded["env"]
+    assert 1 <= len(demos) <= 4 and demos.meta["generator"] == "policy" and demos.meta["noise"] is None
+    assert demos.meta["policy"]["feature"] == "state" and demos.meta["policy"]["iteration"] == 84
+    assert set(demos.meta["success_rate"]) == {"sphere_medium", "torus_small"}
+    assert demos.qpos.shape == (len(demos), env.horizon, env.mj_model.nq)
+    success, _ = _replay(env, demos, demos.action)
+    assert success.all()
+
+
+@pytest.mark.timeout(900)
+def test_noisy_policy_demos_label_the_mean_action(expert_run):
+    """--noisy (DART): the expert acts under its own noise and each label is its mean action: the
+    first label is the policy's mean at the start state, the recorded episode is not the open-loop
+    replay of the labels (the noise moved it), and the meta records the policy's noise."""
+    import jax
+
+    from interrep_mjx.demos.expert import policy_demos
+    from interrep_mjx.pipeline import demo_starts
+    from interrep_mjx.rl.networks import LOG_STD_MIN, action_dist
+
+    run, loaded = expert_run
+    demos = policy_demos(loaded, episodes=4, keep=2, noisy=True, source=str(run), log=lambda m: None)
+    env, observer, nets = loaded["env"], loaded["observer"], loaded["fns"].nets
+    runner = jax.tree.map(lambda x: x[0], loaded["runners"])
+    assert len(demos) >= 1
+    std = np.exp(np.maximum(np.asarray(runner.params["log_std"]), LOG_STD_MIN))
+    assert demos.meta["noise"] == pytest.approx(dict(arm=std[:6].mean(), hand=std[6:].mean()))
+    keys = jax.random.split(jax.random.PRNGKey(0), len(demos))
+    state = jax.vmap(env.reset_to)(keys, *demo_starts(env, demos))
+    mean, _ = action_dist(nets, runner.params, runner.norm, observer.pro(state), observer.vis(state, keys[0]))
+    np.testing.assert_allclose(np.clip(mean, -1, 1), demos.action[:, 0], atol=1e-5)
+    _, qpos = _replay(env, demos, demos.action)
+    assert np.abs(qpos - demos.qpos).max() > 1e-3
