@@ -53,7 +53,7 @@
 #                (default 5; with the pretraining ~9.5 min in all) on T1_OBJECTS (default .grab/: GRAB's meshes) with the train.py-side flags T1_FLAGS
 #                (e.g. "--iters 60 --features interrep,proprio"). The state lives in T1_DIR (default
 #                benchmarks/results/table1): demos.npz (made in the first chunk by batched synthesis where absent:
-#                e.g. the 30 training objects' file of the synthesis job)
+#                e.g. the 30 training objects' file of the synthesis job), demos_expert.npz (with --expert_iters)
 #                and run.tar.gz (split, every method's config, metrics, evaluations and latest checkpoint). The
 #                encoder is pretrained again in every chunk with the same seed and T1_MAE_STEPS steps (2500) under
 #                deterministic GPU ops, so that every chunk gets the same weights (each run's encoder.json refuses
@@ -212,15 +212,18 @@ table1)
        --batch 256 --steps "${T1_MAE_STEPS:-2500}" --seed 0 --out /tmp/mae 2>&1 | quiet | tee "$OUT/pretrain.log"
     enc=/tmp/mae
   fi
-  # the demos sit where table1 makes them (<out>/demos.npz), so that every chunk's runs name the same file
-  tracked_demos=0; [ -f "$tdir/demos.npz" ] && tracked_demos=1 && cp "$tdir/demos.npz" "$work/demos.npz"
+  # the demos sit where table1 makes them (<out>/demos.npz, demos_expert.npz), so that every chunk's runs name the
+  # same file; a tracked one is not packed again
+  tracked=" "; for f in demos.npz demos_expert.npz; do
+    [ -f "$tdir/$f" ] && cp "$tdir/$f" "$work/$f" && tracked+="$f "
+  done
   INTERREP_MJX_JAX_CACHE=$PWD/.gpu_live/jax timeout "${T:-360}" python -m interrep_mjx.experiments.table1 \
      --objects "${T1_OBJECTS:-.grab}" --encoder "$enc" --out "$work" --max_minutes "${T1_MIN:-5}" \
      ${T1_FLAGS:-} 2>&1 | quiet | tee "$OUT/table1.log"
-  # every method's directory less its older checkpoints (a resume reads the latest); demos.npz once, when new
+  # every method's directory less its older checkpoints (a resume reads the latest); demo files once, when new
   keep=(); for f in "$work"/*; do
     name=${f#"$work"/}
-    if [ "$name" = demos.npz ] && [ $tracked_demos = 1 ]; then continue; fi
+    [[ "$tracked" == *" $name "* ]] && continue
     if [ -d "$f/checkpoints" ]; then
       latest=$(ls "$f/checkpoints" | grep -E '^[0-9]+$' | sort -n | tail -n 1)
       keep+=($(cd "$work" && ls -d "$name"/* | grep -v "^$name/checkpoints$") ${latest:+"$name/checkpoints/$latest"})

@@ -9,8 +9,8 @@ protocol, under --protocol-dir (default benchmarks/results/protocol_512w):
   metrics.jsonl, config.json   copied out of the tarball; its curves.png goes to --curve
   train.log         the chunk's log appended under "=== chunk K (date, device[, note]) ==="
 table1, under --state-dir (default benchmarks/results/table1):
-  run.tar.gz        every method's run directory (latest checkpoint), less demos.npz
-  demos.npz         taken out of the tarball where the chunk made it
+  run.tar.gz        every method's run directory (latest checkpoint), less the demo files
+  demos.npz, demos_expert.npz   taken out of the tarball where the chunk made them
   split.json, table1.{json,md}, curves.png and each method's metrics.jsonl, config.json, eval_*.json
   table1.log        the chunk's log, appended as above
 and prints the progress (iterations, env steps). No jax or mujoco needed; refuses a tarball with fewer
@@ -111,6 +111,7 @@ def take_chunk(files_at: Path, protocol_dir: Path, curve: Path, note: str = "", 
 
 
 TABLE1_FILES = ("split.json", "table1.json", "table1.md", "curves.png")
+DEMO_FILES = ("demos.npz", "demos_expert.npz")  # tracked on their own, once
 RUN_FILES = re.compile(r"^(?:\./)?([^/]+)/(metrics\.jsonl|config\.json|eval_[^/]+\.json)$")
 
 
@@ -138,16 +139,16 @@ def take_table1_chunk(files_at: Path, state_dir: Path, note: str = "", date: str
         done = sum(_iterations(f["metrics.jsonl"]) for f in runs.values())
         if done < before:
             raise SystemExit(f"{tar_path} holds {done} iterations, the tracked runs {before}: refusing to go back")
-        tops = {n: _member(tar, n) for n in TABLE1_FILES + ("demos.npz",)}
-        # the tracked tarball: the returned one less demos.npz, which is tracked on its own
-        buf = io.BytesIO()
+        tops = {n: _member(tar, n) for n in TABLE1_FILES}
+        demos = {n: _member(tar, n) for n in DEMO_FILES}
+        buf = io.BytesIO()  # the tracked tarball: the returned one less the demo files
         with tarfile.open(fileobj=buf, mode="w:gz") as out:
             for m in tar.getmembers():
-                if m.name.lstrip("./") != "demos.npz":
+                if m.name.removeprefix("./") not in DEMO_FILES:
                     out.addfile(m, tar.extractfile(m) if m.isfile() else None)
-    demos = tops.pop("demos.npz")
-    if demos is not None and not (state_dir / "demos.npz").is_file():
-        (state_dir / "demos.npz").write_bytes(demos)
+    for name, data in demos.items():
+        if data is not None and not (state_dir / name).is_file():
+            (state_dir / name).write_bytes(data)
     tracked.write_bytes(buf.getvalue())
     for name, data in tops.items():
         if data is not None:

@@ -103,10 +103,12 @@ def _chunk(folder: Path, iterations: int, device: str = "NVIDIA H100 80GB HBM3",
     return _returned(folder, files, "train.log", device)
 
 
-def _table1_chunk(folder: Path, done: dict[str, int], demos: bool, complete: bool = False) -> Path:
-    """A returned table1 chunk: method directories (as the job's tar names them), split and table."""
+def _table1_chunk(folder: Path, done: dict[str, int], demos: bool, complete: bool = False,
+                  expert: bool = False) -> Path:
+    """A returned table1 chunk: method directories (as the job's tar names them), split, table, demo files."""
     files = {"split.json": "{}", "table1.json": json.dumps(dict(complete=complete)), "table1.md": "| t |"}
     files.update({"demos.npz": "demos"} if demos else {})
+    files.update({"demos_expert.npz": "expert"} if expert else {})
     for name, n in done.items():
         config = dict(task="grasp", hand="adroit", iters=60, num_envs=80, horizon=None)
         files.update({f"{name}/metrics.jsonl": _metrics(n), f"{name}/config.json": json.dumps(config),
@@ -154,9 +156,11 @@ def test_table1_chunk_keeps_demos_apart_and_refuses_to_go_back(pc, tmp_path):
         names = tar.getnames()
     assert "demos.npz" not in names and "interrep/checkpoints/60/state" in names
     second = pc.take_table1_chunk(_table1_chunk(tmp_path / "c2", dict(interrep=60, mvp_glo=60), demos=False,
-                                                complete=True), dest)
+                                                complete=True, expert=True), dest)
     assert second["chunk"] == 2 and second["new_iterations"] == 48 and second["finished"]
-    assert (dest / "demos.npz").read_text() == "demos"
+    assert (dest / "demos.npz").read_text() == "demos" and (dest / "demos_expert.npz").read_text() == "expert"
+    with tarfile.open(dest / "run.tar.gz") as tar:
+        assert "demos_expert.npz" not in tar.getnames()
     assert "=== chunk 2 (" in (dest / "table1.log").read_text()
     with pytest.raises(SystemExit, match="refusing to go back"):
         pc.take_table1_chunk(_table1_chunk(tmp_path / "c3", dict(interrep=60), demos=False), dest)

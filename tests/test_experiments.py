@@ -6,7 +6,8 @@ import pytest
 import trimesh
 
 from interrep_mjx.assets.procedural import default_object_meshes
-from interrep_mjx.demos.dataset import save_demos
+from interrep_mjx.demos.dataset import load_demos, save_demos
+from interrep_mjx.rl.checkpoint import read_metrics
 from interrep_mjx.experiments import table1
 
 
@@ -29,9 +30,18 @@ def test_table1_runs_evaluates_and_resumes(tmp_path, demos):
     demo_file = save_demos(tmp_path / "demos.npz", demos)
     argv = ["--objects", str(folder), "--test_names", "cylinder_small", "--features", "proprio", "--seeds", "0,1",
             "--iters", "2", "--num_envs", "4", "--horizon", "20", "--bc_epochs", "2", "--checkpoint_every", "1",
-            "--episodes", "2", "--no_second_set", "--demos", str(demo_file), "--out", str(tmp_path / "t1")]
+            "--episodes", "2", "--no_second_set", "--demos", str(demo_file), "--out", str(tmp_path / "t1"),
+            "--expert_iters", "1", "--expert_envs", "4", "--expert_episodes", "2"]
     result = table1.main(argv)
     assert result["complete"] and result["split"]["test"] == ["cylinder_small"]
+    # the state expert trained first; its demos (none succeed in 20 steps: each object keeps its synthesised
+    # ones) are every method's demos
+    assert [r["iteration"] for r in read_metrics(tmp_path / "t1" / "expert_state")] == [0, 1]
+    mixed = load_demos(tmp_path / "t1" / "demos_expert.npz")
+    assert result["demos"] == str(tmp_path / "t1" / "demos_expert.npz") and len(mixed) == len(demos)
+    objects = lambda d: sorted(d.object_names[i] for i in d.object_id)
+    assert objects(mixed) == objects(demos) and set(mixed.sources()) == set(demos.sources())
+    assert json.loads((tmp_path / "t1" / "proprio" / "config.json").read_text())["demos"] == result["demos"]
     cell = result["methods"]["proprio"]["grab_test"]
     assert 0.0 <= cell["mean"] <= 100.0
     ev = json.loads((tmp_path / "t1" / "proprio" / "eval_grab_test.json").read_text())

@@ -3,11 +3,16 @@
   python -m interrep_mjx.experiments.table1 --objects ../shared/objects/grab --out runs/table1
   python -m interrep_mjx.experiments.table1 ... --max_minutes 9      # chunked: run again to go on
   python -m interrep_mjx.experiments.table1 ... --resnet50           # + the Fig. 4 ResNet-50 pair
+  python -m interrep_mjx.experiments.table1 ... --expert_iters 40     # demos from a learned state expert
 
 Split: the meshes of --objects sorted by name, every fourth one (from the first) held out as the
 unseen test set (GRAB's 40 -> 30 train / 10 test), unless --test_names names them; the embedded
 procedural set is the second unseen set (the analogue of the paper's 3DNet column). All runs
-share one demo file (batched grasp synthesis on the training objects, DART noise). Every stage is resumable:
+share one demo file: batched grasp synthesis on the training objects (DART noise); with --expert_iters N,
+a privileged ``state``-feature DAPG run of N iterations on those demos first (<out>/expert_state), whose
+successful episodes under its own noise (``demos.expert --noisy``, --expert_keep per object) replace them,
+except for the objects it never grasps (<out>/demos_expert.npz).
+Every stage is resumable:
 finished runs and evaluations are skipped, unfinished ones continue from their checkpoints.
 Writes <out>/table1.{json,md} (mean and 95 % interval over seeds) and <out>/curves.png.
 """
@@ -59,6 +64,11 @@ def parse_args(argv=None) -> argparse.Namespace:
     p.add_argument("--demo_candidates", type=int, default=64, help="synthesis candidates per object and round")
     p.add_argument("--demo_rounds", type=int, default=4, help="synthesis rounds")
     p.add_argument("--demo_noise", default="0.01,0.05", help="ARM,HAND: the demos' DART noise std")
+    p.add_argument("--expert_iters", type=int, default=0,
+                   help="iterations of a state-feature expert whose demos join the synthesised ones (0: none)")
+    p.add_argument("--expert_envs", type=int, default=512, help="the expert's worlds per iteration")
+    p.add_argument("--expert_episodes", type=int, default=32, help="the expert's episodes per training object")
+    p.add_argument("--expert_keep", type=int, default=8, help="the expert's demos kept per object")
     p.add_argument("--checkpoint_every", type=int, default=10)
     p.add_argument("--episodes", type=int, default=10, help="evaluation episodes per object and seed")
     p.add_argument("--no_second_set", action="store_true", help="skip the embedded procedural test set")
@@ -90,7 +100,7 @@ def main(argv=None) -> dict:
     args = parse_args(argv)
     t0 = time.time()
     left = lambda: None if args.max_minutes is None else args.max_minutes - (time.time() - t0) / 60
-    from interrep_mjx.cli import evaluate, train
+    from interrep_mjx.cli import evaluate
     from interrep_mjx.rl.checkpoint import completed_iterations, plot_curves, read_metrics
     done = lambda run: completed_iterations(read_metrics(run))  # iterations finished
 
@@ -100,11 +110,18 @@ def main(argv=None) -> dict:
                                                          test=test_names), indent=2))
     print(f"[table1] {len(train_names)} train / {len(test_names)} test objects; split in {args.out / 'split.json'}")
     demos = Path(args.demos) if args.demos else args.out / "demos.npz"
-    if not demos.is_file():
-        from interrep_mjx.demos import synthesize
-        synthesize.main(["--out", str(demos), "--objects", str(args.objects), "--object-names", ",".join(train_names),
-                         "--candidates", str(args.demo_candidates), "--rounds", str(args.demo_rounds), "--keep", "8",
-                         "--noise", args.demo_noise])
+    if args.expert_iters > 0 and (args.out / "demos_expert.npz").is_file():
+        demos = args.out / "demos_expert.npz"  # made: the synthesised demos are not needed any more
+    else:
+        if not demos.is_file():
+            from interrep_mjx.demos import synthesize
+            synthesize.main(["--out", str(demos), "--objects", str(args.objects), "--object-names",
+                             ",".join(train_names), "--candidates", str(args.demo_candidates), "--rounds",
+                             str(args.demo_rounds), "--keep", "8", "--noise", args.demo_noise])
+        if args.expert_iters > 0:
+            demos = expert_demos(args, train_names, demos, done, left)
+            if demos is None:
+                return dict(complete=False, stage="expert_state")
     evals = [("grab_test", str(args.objects), test_names)] + ([] if args.no_second_set else [("procedural", EMBEDDED, None)])
     table = {}
     for name, feature, kind in method_list(args):
@@ -113,14 +130,9 @@ def main(argv=None) -> dict:
             print(f"[table1] out of time before {name}; run the same command again to continue")
             break
         if done(run) < args.iters:
-            flags = ["--objects", str(args.objects), "--object-names", ",".join(train_names), "--feature", feature,
-                     "--encoder-kind", kind, "--encoder", args.encoder, "--seeds", args.seeds, "--iters",
-                     str(args.iters), "--num_envs", str(args.num_envs), "--image_size", str(args.image_size),
-                     "--bc_epochs", str(args.bc_epochs), "--checkpoint_every", str(args.checkpoint_every),
-                     "--demos", str(demos), "--out", str(run)]
-            flags += ["--horizon", str(args.horizon)] if args.horizon else []
-            flags += ["--max_minutes", str(left())] if left() is not None else []
-            train.main(flags + (["--resume"] if (run / "config.json").is_file() else []))
+            train_run(args, run, train_names, demos, left, args.iters, args.num_envs,
+                      ["--feature", feature, "--encoder-kind", kind, "--encoder", args.encoder, "--seeds", args.seeds,
+                       "--image_size", str(args.image_size)])
         if done(run) < args.iters:
             print(f"[table1] {name}: {done(run)}/{args.iters} iterations; run again to continue")
             break
@@ -136,11 +148,52 @@ def main(argv=None) -> dict:
     plot_curves(args.out, {name: read_metrics(args.out / name) for name, _, _ in method_list(args)
                            if (args.out / name / "metrics.jsonl").is_file()}, args.out / "curves.png")
     seeds = [int(s) for s in parse_names(args.seeds)]
-    result = dict(split=dict(train=train_names, test=test_names), seeds=seeds, iters=args.iters,
+    result = dict(split=dict(train=train_names, test=test_names), demos=str(demos), expert_iters=args.expert_iters,
+                  seeds=seeds, iters=args.iters,
                   num_envs=args.num_envs, episodes=args.episodes, complete=len(table) == len(method_list(args)),
                   methods={n: {s: dict(mean=e["mean"], ci95=e["ci95"]) for s, e in t.items()} for n, t in table.items()})
     write_table(args.out, result, [s for s, _, _ in evals])
     return result
+
+
+def train_run(args, run: Path, train_names: list[str], demos: Path, left, iters: int, num_envs: int,
+              flags: list[str]) -> None:
+    """train.py on the training objects into run (resumed where it has a config), within the time left."""
+    from interrep_mjx.cli import train
+    flags = flags + ["--objects", str(args.objects), "--object-names", ",".join(train_names), "--iters", str(iters),
+                     "--num_envs", str(num_envs), "--bc_epochs", str(args.bc_epochs), "--checkpoint_every",
+                     str(args.checkpoint_every), "--demos", str(demos), "--out", str(run)]
+    flags += ["--horizon", str(args.horizon)] if args.horizon else []
+    flags += ["--max_minutes", str(left())] if left() is not None else []
+    train.main(flags + (["--resume"] if (run / "config.json").is_file() else []))
+
+
+def expert_demos(args, train_names: list[str], demos: Path, done, left) -> Path | None:
+    """The demo file with the state expert's demos (training it first, resumably); None: out of time."""
+    import numpy as np
+
+    from interrep_mjx.demos.dataset import load_demos, merge_demos, save_demos
+    from interrep_mjx.demos.expert import policy_demos
+    from interrep_mjx.runs import load_run
+
+    run, out = args.out / "expert_state", args.out / "demos_expert.npz"
+    if left() is not None and left() <= 0:
+        print("[table1] out of time before expert_state; run the same command again to continue")
+        return None
+    if done(run) < args.expert_iters:
+        train_run(args, run, train_names, demos, left, args.expert_iters, args.expert_envs, ["--feature", "state"])
+    if done(run) < args.expert_iters:
+        print(f"[table1] expert_state: {done(run)}/{args.expert_iters} iterations; run again to continue")
+        return None
+    learned = policy_demos(load_run(run), args.expert_episodes, args.expert_keep, source=str(run), noisy=True)
+    synth = load_demos(demos)
+    covered = {learned.object_names[i] for i in learned.object_id}
+    fallback = synth.subset(np.flatnonzero([synth.object_names[i] not in covered for i in synth.object_id]))
+    parts = [d for d in (learned, fallback) if len(d)]  # objects the expert never grasps keep their synthesised demos
+    save_demos(out, merge_demos(parts) if len(parts) > 1 else parts[0])
+    print(f"[table1] demos: {len(learned)} from the expert ({len(covered)} objects), {len(fallback)} synthesised "
+          f"for the {len({synth.object_names[i] for i in fallback.object_id})} objects it does not grasp; {out}")
+    return out
 
 
 def write_table(out: Path, result: dict, sets: list[str]) -> None:
