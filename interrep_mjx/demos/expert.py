@@ -23,8 +23,9 @@ from interrep_mjx.demos.dataset import DemoSet, load_demos, merge_demos, save_de
 from interrep_mjx.demos.generate import demo_meta
 from interrep_mjx.demos.scripted import rollouts_in_batches
 from interrep_mjx.progress import Progress
-from interrep_mjx.rl.networks import LOG_STD_MIN, action_dist
+from interrep_mjx.rl.networks import action_dist
 from interrep_mjx.rl.rollout import collect
+from interrep_mjx.rl.train import std_metrics
 
 
 def policy_demos(loaded: dict, episodes: int = 32, keep: int = 16, seed: int = 0, batch: int = 256,
@@ -52,9 +53,8 @@ def policy_demos(loaded: dict, episodes: int = 32, keep: int = 16, seed: int = 0
     rates = {n: float(out["success"][ids == i].mean()) for i, n in enumerate(names)}
     chosen = np.concatenate([np.flatnonzero(out["success"] & (ids == i))[:keep] for i in range(len(names))])
     config = loaded["config"]
-    std = np.exp(np.maximum(np.asarray(runner.params["log_std"]), LOG_STD_MIN))
-    arm = env.num_arm
-    noise = (float(std[:arm].mean()), float(std[arm:].mean())) if noisy else None
+    std = std_metrics(runner.params["log_std"], env.num_arm)
+    noise = (float(std["policy_std_arm"]), float(std["policy_std_hand"])) if noisy else None
     meta = demo_meta(env, "policy", rates, episodes, noise, policy=dict(
         run=source, feature=config["feature"], algo=config["algo"], iteration=int(loaded["iteration"])))
     return DemoSet(names, ids[chosen].astype(np.int32), out["qpos"][chosen], out["f_pro"][chosen],
