@@ -31,7 +31,7 @@ def test_table1_runs_evaluates_and_resumes(tmp_path, demos):
     argv = ["--objects", str(folder), "--test_names", "cylinder_small", "--features", "proprio", "--seeds", "0,1",
             "--iters", "2", "--num_envs", "4", "--horizon", "20", "--bc_epochs", "2", "--checkpoint_every", "1",
             "--episodes", "2", "--no_second_set", "--demos", str(demo_file), "--out", str(tmp_path / "t1"),
-            "--expert_iters", "1", "--expert_envs", "4", "--expert_episodes", "2"]
+            "--expert_iters", "1", "--expert_envs", "4", "--expert_episodes", "2", "--set", "train.npg_delta=0.05"]
     result = table1.main(argv)
     assert result["complete"] and result["split"]["test"] == ["cylinder_small"]
     # the state expert trained first; its demos (none succeed in 20 steps: each object keeps its synthesised
@@ -41,7 +41,11 @@ def test_table1_runs_evaluates_and_resumes(tmp_path, demos):
     assert result["demos"] == str(tmp_path / "t1" / "demos_expert.npz") and len(mixed) == len(demos)
     objects = lambda d: sorted(d.object_names[i] for i in d.object_id)
     assert objects(mixed) == objects(demos) and set(mixed.sources()) == set(demos.sources())
-    assert json.loads((tmp_path / "t1" / "proprio" / "config.json").read_text())["demos"] == result["demos"]
+    config = lambda run: json.loads((tmp_path / "t1" / run / "config.json").read_text())
+    assert config("proprio")["demos"] == result["demos"]
+    # --set reaches every method's run, not the expert's
+    assert config("proprio")["overrides"] == {"train": {"npg_delta": 0.05}}
+    assert "overrides" not in config("expert_state")
     cell = result["methods"]["proprio"]["grab_test"]
     assert 0.0 <= cell["mean"] <= 100.0
     ev = json.loads((tmp_path / "t1" / "proprio" / "eval_grab_test.json").read_text())

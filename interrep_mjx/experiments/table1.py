@@ -69,6 +69,9 @@ def parse_args(argv=None) -> argparse.Namespace:
     p.add_argument("--expert_envs", type=int, default=512, help="the expert's worlds per iteration")
     p.add_argument("--expert_episodes", type=int, default=32, help="the expert's episodes per training object")
     p.add_argument("--expert_keep", type=int, default=8, help="the expert's demos kept per object")
+    p.add_argument("--set", action="append", default=[], metavar="env.KEY=VALUE|train.KEY=VALUE",
+                   help="train.py's --set for every method's run, not the expert's (repeatable), e.g. "
+                        "--set train.npg_delta=0.05, the KL step for few worlds (docs/design-choices.md)")
     p.add_argument("--checkpoint_every", type=int, default=10)
     p.add_argument("--episodes", type=int, default=10, help="evaluation episodes per object and seed")
     p.add_argument("--no_second_set", action="store_true", help="skip the embedded procedural test set")
@@ -132,7 +135,7 @@ def main(argv=None) -> dict:
         if done(run) < args.iters:
             train_run(args, run, train_names, demos, left, args.iters, args.num_envs,
                       ["--feature", feature, "--encoder-kind", kind, "--encoder", args.encoder, "--seeds", args.seeds,
-                       "--image_size", str(args.image_size)])
+                       "--image_size", str(args.image_size)] + [f for kv in args.set for f in ("--set", kv)])
         if done(run) < args.iters:
             print(f"[table1] {name}: {done(run)}/{args.iters} iterations; run again to continue")
             break
