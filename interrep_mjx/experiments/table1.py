@@ -11,9 +11,8 @@ procedural set is the second unseen set (the analogue of the paper's 3DNet colum
 share one demo file: batched grasp synthesis on the training objects (DART noise); with --expert_iters N,
 a privileged ``state``-feature DAPG run of N iterations on those demos first (<out>/expert_state), whose
 successful episodes under its own noise (``demos.expert --noisy``, --expert_keep per object) replace them,
-except for the objects it never grasps (<out>/demos_expert.npz).
-Every stage is resumable:
-finished runs and evaluations are skipped, unfinished ones continue from their checkpoints.
+except for the objects it never grasps (<out>/demos_expert.npz). Every stage is resumable: finished runs
+and evaluations are skipped, unfinished ones continue from their checkpoints.
 Writes <out>/table1.{json,md} (mean and 95 % interval over seeds) and <out>/curves.png.
 """
 
