@@ -305,14 +305,18 @@ BC_CHECK_WORLDS = 32  # random placements of the BC check (a CPU run renders and
 
 def bc_check(fns, env, runners, demos, aux, num_envs: int, key, progress: bool = False) -> dict:
     """Closed-loop, deterministic success of every seed's (cloned) policy (iteration 0 of a run):
-    from the demos' own starts, and at random placements of every object (min(num_envs,
-    BC_CHECK_WORLDS) worlds, objects in turn). Returns the mean over seeds of each:
-    bc/success_demo_starts, bc/success_random. progress: the rollout's progress lines on the CPU."""
+    from the demos' own starts (at most num_envs of them, evenly spaced over the demo set), and at
+    random placements of every object (min(num_envs, BC_CHECK_WORLDS) worlds, objects in turn).
+    Returns the mean over seeds of each: bc/success_demo_starts, bc/success_random. progress: the
+    rollout's progress lines on the CPU."""
     import jax
     import jax.numpy as jnp
+    import numpy as np
     from interrep_mjx.pipeline import random_starts
 
-    d = demos.starts
+    count = demos.starts.object_id.shape[0]
+    picked = np.unique(np.linspace(0, count - 1, min(count, num_envs)).round().astype(int))
+    d = jax.tree.map(lambda a: a[picked], demos.starts)
     with _busy("[train] BC check", print, progress):
         placed = random_starts(env, jax.random.fold_in(key, 1), min(num_envs, BC_CHECK_WORLDS))
         starts = jax.tree.map(lambda a, b: jnp.concatenate([a, b]), d, placed)

@@ -61,22 +61,42 @@ def test_run_records_its_physics_and_a_resume_must_match():
     assert physics_for_resume(old, run["physics"], overridden=False) == LEGACY_PHYSICS
 
 
-def test_cpu_defaults_apply_only_to_flags_not_given_and_are_recorded(monkeypatch):
+def test_cpu_defaults_apply_only_to_flags_not_given_and_are_recorded(monkeypatch, tmp_path):
     cpu = train_module.run_config(train_module.parse_args(["--hand", "adroit"]))
-    assert (cpu["iters"], cpu["image_size"], cpu["checkpoint_every"], cpu["demo_candidates"]) == (2, 64, 1, 4)
+    assert (cpu["iters"], cpu["num_envs"], cpu["image_size"], cpu["checkpoint_every"], cpu["demo_candidates"]) == \
+        (4, 16, 64, 1, 4)
     assert cpu["object_names"] == train_module.CPU_OBJECTS.split(",")
-    assert cpu["cpu_defaults"] == ["iters", "image_size", "checkpoint_every", "demo_candidates", "object_names"]
+    assert cpu["demos"] == train_module.EXPERT_DEMOS
+    assert cpu["cpu_defaults"] == ["iters", "num_envs", "image_size", "checkpoint_every", "demo_candidates",
+                                   "object_names", "demos"]
     given = train_module.run_config(train_module.parse_args(["--image_size", "224", "--iters", "5", "--demo_candidates",
-                                                             "8", "--objects", "embedded", "--object-names", "mug"]))
-    assert (given["iters"], given["image_size"], given["checkpoint_every"]) == (5, 224, 1)
-    assert given["object_names"] == ["mug"]
+                                                             "8", "--objects", "embedded", "--object-names", "mug",
+                                                             "--num_envs", "64"]))
+    assert (given["iters"], given["num_envs"], given["image_size"], given["checkpoint_every"]) == (5, 64, 224, 1)
+    assert given["object_names"] == ["mug"] and given["demos"] is None  # other objects: demos searched for them
     assert given["cpu_defaults"] == ["checkpoint_every"]
+    for flags in (["--no-demos"], ["--algo", "ppo"], ["--task", "drawer_open"], ["--objects", str(tmp_path)]):
+        assert train_module.run_config(train_module.parse_args(flags))["demos"] is None, flags
     allegro = train_module.run_config(train_module.parse_args(["--hand", "allegro"]))  # its protocol's 4 objects
     assert allegro["object_names"] is None and "object_names" not in allegro["cpu_defaults"]
+    assert allegro["demos"] is None
     monkeypatch.setattr(train_module, "gpu_expected", lambda: True)
     gpu = train_module.run_config(train_module.parse_args(["--hand", "adroit"]))
-    assert (gpu["iters"], gpu["image_size"], gpu["checkpoint_every"], gpu["demo_candidates"]) == (900, 224, 10, 8)
-    assert gpu["object_names"] is None and "cpu_defaults" not in gpu
+    assert (gpu["iters"], gpu["num_envs"], gpu["image_size"], gpu["checkpoint_every"], gpu["demo_candidates"]) == \
+        (900, 64, 224, 10, 8)
+    assert gpu["object_names"] is None and gpu["demos"] is None and "cpu_defaults" not in gpu
+
+
+def test_the_shipped_expert_demos_fit_the_cpu_default_run():
+    """The CPU default demos load, are of the Adroit hand in the current scene and physics, and cover
+    every CPU default object (``runs.check_demo_physics`` is what a run checks them with)."""
+    from interrep_mjx.demos.dataset import load_demos
+    from interrep_mjx.runs import check_demo_physics, env_config
+    args = train_module.parse_args(["--hand", "adroit"])
+    demos = load_demos(args.demos)
+    check_demo_physics(demos.meta, env_config(train_module.run_config(args)), args.demos)
+    assert demos.meta["hand"] == "adroit" and demos.meta["noise"]["arm"] > 0 and demos.success.all()
+    assert sorted({demos.object_names[i] for i in demos.object_id}) == sorted(train_module.CPU_OBJECTS.split(","))
 
 
 def test_a_cpu_run_reports_its_rollouts_and_saves_every_iteration(tmp_path, capsys):
