@@ -331,13 +331,15 @@ def bc_check(fns, env, runners, demos, aux, num_envs: int, key, progress: bool =
     return {"bc/success_demo_starts": float(success[:, :n].mean()), "bc/success_random": float(success[:, n:].mean())}
 
 
-def load_run(run_dir: str | Path, overrides: dict | None = None, log=lambda m: None) -> dict:
+def load_run(run_dir: str | Path, overrides: dict | None = None, log=lambda m: None,
+             iteration: int | None = None) -> dict:
     """A trained run, rebuilt and restored: dict(config, env, observer, fns, runners (seeds, ...),
-    aux (encoder variables), iteration). overrides: config entries to change (e.g. objects)."""
+    aux (encoder variables), iteration). overrides: config entries to change (e.g. objects);
+    iteration: that checkpoint (0: the BC'd policy), else the latest."""
     from interrep_mjx.rl import checkpoint as ck
     run_dir = Path(run_dir)
     config = {**ck.read_config(run_dir), **(overrides or {}), "no_demos": True}  # no demos needed
     env, observer, fns, _, aux, _, _ = build(config, run_dir, log)
     like, _ = init_runners(fns, observer, env, None, aux, config["seeds"], 0, 0.0, log)
-    step, runners = ck.restore_state(run_dir, like)
+    step, runners = ck.restore_state(run_dir, like, iteration)
     return dict(config=config, env=env, observer=observer, fns=fns, runners=runners, aux=aux, iteration=step)

@@ -5,9 +5,11 @@ import json
 import pytest
 import trimesh
 
+import eval as eval_cli
+
 from interrep_mjx.assets.procedural import default_object_meshes
 from interrep_mjx.demos.dataset import load_demos, save_demos
-from interrep_mjx.rl.checkpoint import read_metrics
+from interrep_mjx.rl.checkpoint import read_metrics, saved_steps
 from interrep_mjx.experiments import table1
 
 
@@ -21,7 +23,7 @@ def test_split_is_every_fourth_and_checked(tmp_path):
 
 
 @pytest.mark.timeout(1200)  # its runs compile cold in CI: over 8 min in a 2-core run of the whole suite
-def test_table1_runs_evaluates_and_resumes(tmp_path, demos):
+def test_table1_runs_evaluates_and_resumes(tmp_path, demos, capsys):
     meshes = default_object_meshes()
     folder = tmp_path / "objects"
     folder.mkdir()
@@ -50,6 +52,14 @@ def test_table1_runs_evaluates_and_resumes(tmp_path, demos):
     assert 0.0 <= cell["mean"] <= 100.0
     ev = json.loads((tmp_path / "t1" / "proprio" / "eval_grab_test.json").read_text())
     assert [r["object"] for r in ev["objects"]] == ["cylinder_small"] and ev["seeds"] == [0, 1]
+    # the clone's checkpoint (0) outlives the run's; eval.py --iteration 0 evaluates it beside the last
+    run = tmp_path / "t1" / "proprio"
+    assert saved_steps(run) == [0, 1, 2]
+    clone = eval_cli.main([str(run), "--episodes", "1", "--iteration", "0", "--name", "train"])
+    assert clone["iteration"] == 0 and (run / "eval_train_iter0.json").is_file()
+    with pytest.raises(SystemExit) as refused:
+        eval_cli.main([str(run), "--episodes", "1", "--iteration", "5"])
+    assert refused.value.code == 1 and "--iteration 5: " in capsys.readouterr().err
     md = (tmp_path / "t1" / "table1.md").read_text()
     assert "| proprio |" in md and "25.0 / 23.6" in md
     assert (tmp_path / "t1" / "curves.png").is_file()

@@ -27,6 +27,9 @@ def parse_args(argv=None):
     p.add_argument("--object-names", default=None, help="comma list: only these objects of --objects")
     p.add_argument("--episodes", type=int, default=10)
     p.add_argument("--seed", type=int, default=100)
+    p.add_argument("--iteration", type=int, default=None,
+                   help="evaluate this checkpoint (0: the BC clone, kept by every run that cloned demos; "
+                        "default: the latest)")
     p.add_argument("--gif", default=None, help="also write a GIF of one rollout per object")
     p.add_argument("--name", default=None, help="name of the evaluation (default: the objects folder)")
     add_debug_flag(p)
@@ -78,7 +81,9 @@ def _evaluate(argv: list[str]) -> dict:
         raise SystemExit(f"{run}: no checkpoint yet (it is saved at the end of the run's first chunk)")
     overrides = (dict(objects=args.objects, object_names=parse_names(args.object_names), protocol_objects=False)
                  if args.objects else None)
-    loaded = load_run(run, overrides, log=lambda m: print(f"[eval] {m}"))
+    if args.iteration is not None and args.iteration not in ck.saved_steps(run):
+        raise SystemExit(f"--iteration {args.iteration}: {run} holds checkpoints {ck.saved_steps(run)}")
+    loaded = load_run(run, overrides, log=lambda m: print(f"[eval] {m}"), iteration=args.iteration)
     config, env, observer, fns = loaded["config"], loaded["env"], loaded["observer"], loaded["fns"]
     runners, aux, step = loaded["runners"], loaded["aux"], loaded["iteration"]
     names = list(env.bank.names) if hasattr(env, "bank") else ["point"]
@@ -93,6 +98,7 @@ def _evaluate(argv: list[str]) -> dict:
         rows.append(dict(object=n, success=m, ci95=h))
     mean, half = interval95(100 * per_obj.mean(1))
     name = args.name or (Path(args.objects).name if args.objects else "train_objects")
+    name += "" if args.iteration is None else f"_iter{args.iteration}"
     result = dict(run=str(run), iteration=step, feature=config["feature"], algo=config["algo"],
                   seeds=config["seeds"], episodes=args.episodes, objects=rows, mean=mean, ci95=half)
     (run / f"eval_{name}.json").write_text(json.dumps(result, indent=2))

@@ -326,6 +326,8 @@ def _start(args, primary: bool, log) -> Started:
             (run_dir / "metrics.jsonl").unlink(missing_ok=True)
         if rows:
             ck.append_metrics(run_dir, rows)
+    if bc_epochs:  # checkpoint 0: the clone (a resume starts from it, eval.py --iteration 0 evaluates it)
+        ck.save_state(run_dir, 0, runners)
     return Started(env, fns, runners, aux, start)
 
 

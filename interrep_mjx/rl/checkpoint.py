@@ -114,10 +114,13 @@ def _quiet_orbax():
 
 
 def _manager(run_dir: Path):
+    """The run's checkpoints: the last 3, and step 0 (a run's BC'd policy, which ``eval.py --iteration 0``
+    compares against) kept for good: orbax never deletes a step divisible by keep_period."""
     import orbax.checkpoint as ocp
     with _quiet_orbax():  # it reads every step's metadata
         return ocp.CheckpointManager(Path(run_dir).resolve() / "checkpoints",
-                                     options=ocp.CheckpointManagerOptions(max_to_keep=3, create=True))
+                                     options=ocp.CheckpointManagerOptions(max_to_keep=3, keep_period=2 ** 62,
+                                                                          create=True))
 
 
 def _pack(tree: Any) -> Any:
@@ -142,13 +145,19 @@ def save_state(run_dir: Path, step: int, state: Any) -> None:
     mngr.close()
 
 
-def latest_step(run_dir: Path) -> int | None:
+def saved_steps(run_dir: Path) -> list[int]:
+    """The iterations a run holds checkpoints of, ascending."""
     if not (Path(run_dir) / "checkpoints").is_dir():
-        return None
+        return []
     mngr = _manager(run_dir)
-    step = mngr.latest_step()
+    steps = sorted(mngr.all_steps())
     mngr.close()
-    return step
+    return steps
+
+
+def latest_step(run_dir: Path) -> int | None:
+    steps = saved_steps(run_dir)
+    return steps[-1] if steps else None
 
 
 def restore_state(run_dir: Path, like: Any, step: int | None = None) -> tuple[int, Any]:
