@@ -77,12 +77,13 @@ def _evaluate(argv: list[str]) -> dict:
     saved = ck.read_config(run)
     if args.objects and not uses_objects(saved["task"], saved["hand"]):
         raise SystemExit(f"--objects: the {saved['task']} task of {run} brings its own object")
-    if ck.latest_step(run) is None:
+    steps = ck.saved_steps(run)
+    if not steps:
         raise SystemExit(f"{run}: no checkpoint yet (it is saved at the end of the run's first chunk)")
+    if args.iteration is not None and args.iteration not in steps:
+        raise SystemExit(f"--iteration {args.iteration}: {run} holds checkpoints {steps}")
     overrides = (dict(objects=args.objects, object_names=parse_names(args.object_names), protocol_objects=False)
                  if args.objects else None)
-    if args.iteration is not None and args.iteration not in ck.saved_steps(run):
-        raise SystemExit(f"--iteration {args.iteration}: {run} holds checkpoints {ck.saved_steps(run)}")
     loaded = load_run(run, overrides, log=lambda m: print(f"[eval] {m}"), iteration=args.iteration)
     config, env, observer, fns = loaded["config"], loaded["env"], loaded["observer"], loaded["fns"]
     runners, aux, step = loaded["runners"], loaded["aux"], loaded["iteration"]
