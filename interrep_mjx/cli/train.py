@@ -135,11 +135,12 @@ def parse_args(argv=None) -> argparse.Namespace:
                    help="stop (checkpointed) after the first chunk that ends past this wall time")
     add_debug_flag(p)
     args = p.parse_args(argv)
+    no_demos = ("--no-demos" if args.no_demos else f"--algo {args.algo}" if args.algo != "dapg"
+                else f"the {args.task} task learns from scratch" if args.task in TASKS_WITHOUT_DEMOS else None)
     defaults = dict(GPU_DEFAULTS if gpu_expected() else CPU_DEFAULTS)
     if args.objects not in (None, EMBEDDED) or not uses_objects(args.task, args.hand) or _protocol_objects(args):
         defaults["object_names"] = None
-    if (defaults["object_names"] is None or args.object_names is not None or args.no_demos or args.algo != "dapg"
-            or args.task in TASKS_WITHOUT_DEMOS):
+    if defaults["object_names"] is None or args.object_names is not None or no_demos:
         defaults["demos"] = None  # the expert demos are of the default objects, for DAPG
     args.cpu_defaults = [k for k, v in defaults.items() if getattr(args, k) is None and v is not None
                          and not gpu_expected()]
@@ -155,8 +156,6 @@ def parse_args(argv=None) -> argparse.Namespace:
         p.error(f"--objects, --object-names: the {args.task} task brings its own object")
     if args.demos and not Path(args.demos).is_file():
         p.error(f"--demos: no such file: {args.demos}")
-    no_demos = ("--no-demos" if args.no_demos else f"--algo {args.algo}" if args.algo != "dapg"
-                else f"the {args.task} task learns from scratch" if args.task in TASKS_WITHOUT_DEMOS else None)
     if args.demos and no_demos:
         p.error(f"--demos: this run uses no demos ({no_demos})")
     encoder = Path(args.encoder)
