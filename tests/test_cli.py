@@ -66,17 +66,19 @@ def test_cpu_defaults_apply_only_to_flags_not_given_and_are_recorded(monkeypatch
     assert (cpu["iters"], cpu["num_envs"], cpu["image_size"], cpu["checkpoint_every"], cpu["demo_candidates"]) == \
         (4, 16, 64, 1, 4)
     assert cpu["object_names"] == train_module.CPU_OBJECTS.split(",")
-    assert cpu["demos"] == train_module.EXPERT_DEMOS
+    assert cpu["demos"] == train_module.EXPERT_DEMOS and cpu["bc_epochs"] == 150
     assert cpu["cpu_defaults"] == ["iters", "num_envs", "image_size", "checkpoint_every", "demo_candidates",
-                                   "object_names", "demos"]
+                                   "object_names", "demos", "bc_epochs"]
     given = train_module.run_config(train_module.parse_args(["--image_size", "224", "--iters", "5", "--demo_candidates",
                                                              "8", "--objects", "embedded", "--object-names", "mug",
                                                              "--num_envs", "64"]))
     assert (given["iters"], given["num_envs"], given["image_size"], given["checkpoint_every"]) == (5, 64, 224, 1)
     assert given["object_names"] == ["mug"] and given["demos"] is None  # other objects: demos searched for them
-    assert given["cpu_defaults"] == ["checkpoint_every"]
+    assert given["cpu_defaults"] == ["checkpoint_every", "bc_epochs"]  # searched demos are cloned too
     for flags in (["--no-demos"], ["--algo", "ppo"], ["--task", "drawer_open"], ["--objects", str(tmp_path)]):
         assert train_module.run_config(train_module.parse_args(flags))["demos"] is None, flags
+    scratch = train_module.run_config(train_module.parse_args(["--no-demos"]))  # nothing cloned: the GPU's value
+    assert scratch["bc_epochs"] == 300 and "bc_epochs" not in scratch["cpu_defaults"]
     allegro = train_module.run_config(train_module.parse_args(["--hand", "allegro"]))  # its protocol's 4 objects
     assert allegro["object_names"] is None and "object_names" not in allegro["cpu_defaults"]
     assert allegro["demos"] is None
@@ -84,7 +86,7 @@ def test_cpu_defaults_apply_only_to_flags_not_given_and_are_recorded(monkeypatch
     gpu = train_module.run_config(train_module.parse_args(["--hand", "adroit"]))
     assert (gpu["iters"], gpu["num_envs"], gpu["image_size"], gpu["checkpoint_every"], gpu["demo_candidates"]) == \
         (900, 64, 224, 10, 8)
-    assert gpu["object_names"] is None and gpu["demos"] is None and "cpu_defaults" not in gpu
+    assert gpu["bc_epochs"] == 300 and gpu["object_names"] is None and gpu["demos"] is None and "cpu_defaults" not in gpu
 
 
 def test_the_shipped_expert_demos_fit_the_cpu_default_run():

@@ -37,13 +37,14 @@ from interrep_mjx.runs import (TASK_ENVS, TASKS_WITHOUT_DEMOS, bc_check, build, 
 # run keeps its own value of a flag not given. On a CPU, an Adroit grasp run on the embedded set clones the
 # shipped expert demos (EXPERT_DEMOS: a learned state-feature policy's episodes under its own noise, 81 on
 # CPU_OBJECTS; scenes/adroit/NOTICE.md) instead of searching scripted ones; --object-names (a hand whose
-# protocol takes every object, Adroit, with the embedded set) or --demos given: no default demos
+# protocol takes every object, Adroit, with the embedded set) or --demos given: no default demos. A CPU
+# clone takes 150 BC epochs (at 16 worlds as good a clone as 300, 1.3 min sooner: docs/results.md, "CPU")
 CPU_OBJECTS = "banana,box_small,sphere_medium,sphere_small,torus_medium,torus_small"
 EXPERT_DEMOS = str(SCENES_DIR / "adroit" / "demos_expert.npz")
 GPU_DEFAULTS = dict(iters=900, num_envs=64, image_size=224, checkpoint_every=10, demo_candidates=8,
-                    object_names=None, demos=None)
+                    object_names=None, demos=None, bc_epochs=300)
 CPU_DEFAULTS = dict(iters=4, num_envs=16, image_size=64, checkpoint_every=1, demo_candidates=4,
-                    object_names=CPU_OBJECTS, demos=EXPERT_DEMOS)
+                    object_names=CPU_OBJECTS, demos=EXPERT_DEMOS, bc_epochs=150)
 
 # train.py flags that set the run's physics: (flag, env config key)
 PHYSICS_FLAGS = (("timestep", "timestep"), ("frame_skip", "frame_skip"), ("solver_iterations", "iterations"),
@@ -105,8 +106,9 @@ def parse_args(argv=None) -> argparse.Namespace:
                    help="physics solver (Newton) iterations per substep (default: the env's)")
     p.add_argument("--ls_iterations", "--ls-iterations", type=int, default=None,
                    help="line-search iterations per solver iteration (default: the env's)")
-    p.add_argument("--bc_epochs", type=int, default=300,
-                   help="behaviour-cloning epochs (paper: 200 at lr 1e-5, which underfits: docs/design-choices.md)")
+    p.add_argument("--bc_epochs", type=int, default=None,
+                   help=_platform_help("behaviour-cloning epochs (paper: 200 at lr 1e-5, which underfits: "
+                                       "docs/design-choices.md)", "bc_epochs"))
     p.add_argument("--bc_lr", type=float, default=1e-3)
     p.add_argument("--bc_weight_decay", type=float, default=0.0, help="BC: AdamW's weight decay (0: Adam)")
     p.add_argument("--bc_vis_noise", type=float, default=0.0,
@@ -142,7 +144,9 @@ def parse_args(argv=None) -> argparse.Namespace:
         defaults["object_names"] = None
     if defaults["object_names"] is None or args.object_names is not None or no_demos:
         defaults["demos"] = None  # the expert demos are of the default objects, for DAPG
-    args.cpu_defaults = [k for k, v in defaults.items() if getattr(args, k) is None and v is not None
+    if no_demos:
+        defaults["bc_epochs"] = GPU_DEFAULTS["bc_epochs"]  # nothing to clone: the CPU's shorter BC is moot
+    args.cpu_defaults = [k for k, v in defaults.items() if getattr(args, k) is None and v != GPU_DEFAULTS[k]
                          and not gpu_expected()]
     for key, value in defaults.items():
         if getattr(args, key) is None:
