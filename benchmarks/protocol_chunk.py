@@ -11,7 +11,7 @@ protocol, under --protocol-dir (default benchmarks/results/protocol_512w):
 table1, under --state-dir (default benchmarks/results/table1):
   run.tar.gz        every method's run directory (latest checkpoint), less the demo files
   demos.npz, demos_expert.npz   taken out of the tarball where the chunk made them
-  split.json, table1.{json,md}, curves.png and each method's metrics.jsonl, config.json, eval_*.json
+  split.json, table1.{json,md}, curves.png, calls.json (each call's wall time) and each method's metrics.jsonl, config.json, eval_*.json
   table1.log        the chunk's log, appended as above
 and prints the progress (iterations, env steps). No jax or mujoco needed; refuses a tarball with fewer
 iterations than the tracked one.
@@ -110,7 +110,7 @@ def take_chunk(files_at: Path, protocol_dir: Path, curve: Path, note: str = "", 
                 protocol_share=steps / PROTOCOL_ENV_STEPS, finished=done >= iters)
 
 
-TABLE1_FILES = ("split.json", "table1.json", "table1.md", "curves.png")
+TABLE1_FILES = ("split.json", "table1.json", "table1.md", "curves.png", "calls.json")
 DEMO_FILES = ("demos.npz", "demos_expert.npz")  # tracked on their own, once
 RUN_FILES = re.compile(r"^(?:\./)?([^/]+)/(metrics\.jsonl|config\.json|eval_[^/]+\.json)$")
 

@@ -106,7 +106,8 @@ def _chunk(folder: Path, iterations: int, device: str = "NVIDIA H100 80GB HBM3",
 def _table1_chunk(folder: Path, done: dict[str, int], demos: bool, complete: bool = False,
                   expert: bool = False) -> Path:
     """A returned table1 chunk: method directories (as the job's tar names them), split, table, demo files."""
-    files = {"split.json": "{}", "table1.json": json.dumps(dict(complete=complete)), "table1.md": "| t |"}
+    files = {"split.json": "{}", "table1.json": json.dumps(dict(complete=complete)), "table1.md": "| t |",
+             "calls.json": json.dumps([dict(minutes=5.0)] * (2 if complete else 1))}
     files.update({"demos.npz": "demos"} if demos else {})
     files.update({"demos_expert.npz": "expert"} if expert else {})
     for name, n in done.items():
@@ -158,6 +159,7 @@ def test_table1_chunk_keeps_demos_apart_and_refuses_to_go_back(pc, tmp_path):
     second = pc.take_table1_chunk(_table1_chunk(tmp_path / "c2", dict(interrep=60, mvp_glo=60), demos=False,
                                                 complete=True, expert=True), dest)
     assert second["chunk"] == 2 and second["new_iterations"] == 48 and second["finished"]
+    assert len(json.loads((dest / "calls.json").read_text())) == 2  # the calls' wall times, the latest record
     assert (dest / "demos.npz").read_text() == "demos" and (dest / "demos_expert.npz").read_text() == "expert"
     with tarfile.open(dest / "run.tar.gz") as tar:
         assert "demos_expert.npz" not in tar.getnames()

@@ -62,8 +62,14 @@ def test_table1_runs_evaluates_and_resumes(tmp_path, demos, capsys):
     assert refused.value.code == 1 and "--iteration 5: " in capsys.readouterr().err
     md = (tmp_path / "t1" / "table1.md").read_text()
     assert "| proprio |" in md and "25.0 / 23.6" in md
+    # the call's wall time is recorded by device, and the table says it
+    assert result["calls"] == 1 and list(result["minutes_by_device"]) == ["cpu"]
+    assert result["minutes_by_device"]["cpu"] > 0 and "Wall time of the 1 call(s) so far: " in md
     assert (tmp_path / "t1" / "curves.png").is_file()
     # a second call finds everything done and rebuilds the same table without training again
     mtime = (tmp_path / "t1" / "proprio" / "metrics.jsonl").stat().st_mtime
-    assert table1.main(argv)["methods"] == result["methods"]
+    again = table1.main(argv)
+    assert again["methods"] == result["methods"] and again["calls"] == 2
+    calls = json.loads((tmp_path / "t1" / "calls.json").read_text())
+    assert [c["complete"] for c in calls] == [True, True] and again["minutes_by_device"]["cpu"] >= calls[0]["minutes"]
     assert (tmp_path / "t1" / "proprio" / "metrics.jsonl").stat().st_mtime == mtime

@@ -13,7 +13,8 @@ a privileged ``state``-feature DAPG run of N iterations on those demos first (<o
 successful episodes under its own noise (``demos.expert --noisy``, --expert_keep per object) replace them,
 except for the objects it never grasps (<out>/demos_expert.npz). Every stage is resumable: finished runs
 and evaluations are skipped, unfinished ones continue from their checkpoints.
-Writes <out>/table1.{json,md} (mean and 95 % interval over seeds) and <out>/curves.png.
+Writes <out>/table1.{json,md} (mean and 95 % interval over seeds, the wall time of every call by device, from
+<out>/calls.json) and <out>/curves.png.
 """
 
 from __future__ import annotations
@@ -98,9 +99,42 @@ def method_list(args) -> list[tuple[str, str, str]]:
     return runs
 
 
+def record_call(out: Path, started: float, complete: bool) -> list[dict]:
+    """Appends this call (date, device, wall minutes, whether the table was complete) to <out>/calls.json, the
+    record of a chunked table's wall time; returns every call so far."""
+    import datetime
+
+    import jax
+    path = out / "calls.json"
+    calls = json.loads(path.read_text()) if path.is_file() else []
+    calls.append(dict(date=datetime.date.today().isoformat(), device=str(jax.devices()[0].device_kind),
+                      minutes=round((time.time() - started) / 60, 2), complete=complete))
+    path.write_text(json.dumps(calls, indent=2))
+    return calls
+
+
 def main(argv=None) -> dict:
     args = parse_args(argv)
     t0 = time.time()
+    result = _run_table(args, t0)
+    calls = record_call(args.out, t0, result["complete"])
+    if "methods" in result:  # the table was (re)written: with the wall time of every call so far
+        result.update(calls=len(calls), minutes_by_device=minutes_by_device(calls))
+        write_table(args.out, result, result.pop("sets"))
+    return result
+
+
+def minutes_by_device(calls: list[dict]) -> dict[str, float]:
+    """Total wall minutes of the recorded calls, per device."""
+    totals: dict[str, float] = {}
+    for c in calls:
+        totals[c["device"]] = round(totals.get(c["device"], 0.0) + c["minutes"], 2)
+    return totals
+
+
+def _run_table(args, t0: float) -> dict:
+    """Every stage of the table within the time left; the result (with "methods" and "sets" where the
+    stages got as far as the table)."""
     left = lambda: None if args.max_minutes is None else args.max_minutes - (time.time() - t0) / 60
     from interrep_mjx.cli import evaluate
     from interrep_mjx.rl.checkpoint import completed_iterations, plot_curves, read_metrics
@@ -153,8 +187,8 @@ def main(argv=None) -> dict:
     result = dict(split=dict(train=train_names, test=test_names), demos=str(demos), expert_iters=args.expert_iters,
                   seeds=seeds, iters=args.iters,
                   num_envs=args.num_envs, episodes=args.episodes, complete=len(table) == len(method_list(args)),
-                  methods={n: {s: dict(mean=e["mean"], ci95=e["ci95"]) for s, e in t.items()} for n, t in table.items()})
-    write_table(args.out, result, [s for s, _, _ in evals])
+                  methods={n: {s: dict(mean=e["mean"], ci95=e["ci95"]) for s, e in t.items()} for n, t in table.items()},
+                  sets=[s for s, _, _ in evals])
     return result
 
 
@@ -204,6 +238,8 @@ def write_table(out: Path, result: dict, sets: list[str]) -> None:
     lines = [f"Success (%) on unseen objects, mean ± 95 % interval over seeds {result['seeds']}, "
              f"{result['iters']} DAPG iterations x {result['num_envs']} trajectories, {result['episodes']} episodes "
              f"per object and seed" + ("" if result["complete"] else " (INCOMPLETE: not every method has finished)"),
+             "", f"Wall time of the {result['calls']} call(s) so far: "
+             + ", ".join(f"{m:.1f} min on {d}" for d, m in result["minutes_by_device"].items()),
              "", "| method | " + " | ".join(sets) + " | average | paper (GRAB / 3DNet) |",
              "|---" * (len(sets) + 3) + "|"]
     for name, per_set in result["methods"].items():
