@@ -179,7 +179,7 @@ DEMO_ARRAYS = dict(version=1, object_names=np.array(["box_small"]), object_id=np
     (dict(source=np.array(["scripted_grasp_search"])), "arrays of inconsistent shapes"),
     (dict(qpos=None), "not a demo dataset (no qpos)"),
     (dict(meta="[1, 2"), "its meta is not a JSON object"),
-    (dict(version=7), "dataset version 7, this code reads 1"),
+    (dict(version=7), "dataset version 7, this code reads 1, 2"),
     (dict(object_id=np.array([0, 3], np.int32)), "object ids outside the 1 object_names"),
     (None, "not a demo dataset"),
 ])

@@ -1,5 +1,8 @@
 """Demonstrations: retargeting (Eq. 5), scripted demo generation, dataset I/O, behaviour cloning."""
 
+import dataclasses
+import json
+
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -66,7 +69,19 @@ def test_dataset_roundtrip_and_errors(demos, tmp_path):
     path = save_demos(tmp_path / "d.npz", demos)
     back = load_demos(path)
     np.testing.assert_array_equal(back.action, demos.action)
+    np.testing.assert_array_equal(back.f_pro, demos.f_pro)
     assert back.object_names == demos.object_names and back.meta == demos.meta
+    # f_pro's joint positions are qpos's: stored once; the delta mapping's arm targets stay stored
+    with np.load(path) as z:
+        assert int(z["f_pro_head"]) == demos.f_pro.shape[-1] and z["f_pro_tail"].shape[-1] == 0
+    targets = np.random.default_rng(0).uniform(-1, 1, demos.f_pro.shape[:2] + (6,)).astype(np.float32)
+    delta = dataclasses.replace(demos, f_pro=np.concatenate([demos.f_pro, targets], -1))
+    np.testing.assert_array_equal(load_demos(save_demos(tmp_path / "delta.npz", delta)).f_pro, delta.f_pro)
+    # files of version 1 (f_pro whole) still load
+    np.savez(tmp_path / "v1.npz", version=1, object_names=np.array(demos.object_names), object_id=demos.object_id,
+             qpos=demos.qpos, f_pro=demos.f_pro, action=demos.action, success=demos.success,
+             meta=json.dumps(demos.meta))
+    np.testing.assert_array_equal(load_demos(tmp_path / "v1.npz").f_pro, demos.f_pro)
     (tmp_path / "bad.npz").write_bytes(b"nope")
     with pytest.raises(DemoFormatError, match="not a demo dataset"):
         load_demos(tmp_path / "bad.npz")

@@ -1,10 +1,12 @@
 """Demonstration dataset: a versioned .npz with everything every feature type needs.
 
-Layout (D demos of T steps; version DATASET_VERSION):
+Layout (D demos of T steps; version DATASET_VERSION, which also reads version 1, whose f_pro is whole):
   object_names (O,) str        names of the object set the ids refer to
   object_id    (D,) int32
   qpos         (D, T, nq) f32  full physics state before each action: enough to re-render
-  f_pro        (D, T, P) f32   hand/arm joint positions (the policy's proprioception)
+  f_pro        (D, T, P) f32   hand/arm joint positions (the policy's proprioception); stored as
+                               f_pro_tail (D, T, P - K) with f_pro_head = K where its first K columns
+                               are qpos's (the joint positions: 31 % of an Adroit file, lossless)
   action       (D, T, A) f32   actions in [-1, 1]
   success      (D,) bool       met the success criterion (generated demos keep only True)
   source       (D,) str        where each demo came from (its generator: scripted_grasp_search,
@@ -23,7 +25,8 @@ import numpy as np
 
 from interrep_mjx.files import atomic_savez
 
-DATASET_VERSION = 1
+DATASET_VERSION = 2
+READABLE_VERSIONS = (1, 2)
 
 
 class DemoFormatError(ValueError):
@@ -55,15 +58,25 @@ class DemoSet:
                        self.action[idx], self.success[idx], self.meta, self.sources()[idx])
 
 
+def shared_head(f_pro: np.ndarray, qpos: np.ndarray) -> int:
+    """The largest K with f_pro[..., :K] == qpos[..., :K] exactly (0 where none)."""
+    k = min(f_pro.shape[-1], qpos.shape[-1])
+    same = (f_pro[..., :k] == qpos[..., :k]).reshape(-1, k).all(0)
+    return int(np.argmin(np.append(same, False)))
+
+
 def save_demos(path: str | os.PathLike, demos: DemoSet) -> Path:
+    qpos, f_pro = demos.qpos.astype(np.float32), demos.f_pro.astype(np.float32)
+    head = shared_head(f_pro, qpos)
     return atomic_savez(path, compressed=True, version=DATASET_VERSION,
                         object_names=np.array(demos.object_names), object_id=demos.object_id.astype(np.int32),
-                        qpos=demos.qpos.astype(np.float32), f_pro=demos.f_pro.astype(np.float32),
+                        qpos=qpos, f_pro_head=head, f_pro_tail=f_pro[..., head:],
                         action=demos.action.astype(np.float32), success=demos.success.astype(bool),
                         meta=json.dumps(demos.meta), source=demos.sources())
 
 
-ARRAYS = ("object_names", "object_id", "qpos", "f_pro", "action", "success", "meta")
+ARRAYS = ("object_names", "object_id", "qpos", "action", "success", "meta")
+F_PRO = {1: ("f_pro",), 2: ("f_pro_head", "f_pro_tail")}  # how each version stores f_pro
 
 
 def load_demos(path: str | os.PathLike) -> DemoSet:
@@ -77,9 +90,10 @@ def load_demos(path: str | os.PathLike) -> DemoSet:
         version = int(z["version"])
     except Exception as e:
         raise DemoFormatError(f"{path}: not a demo dataset ({type(e).__name__}: {e})") from e
-    if version != DATASET_VERSION:
-        raise DemoFormatError(f"{path}: dataset version {version}, this code reads {DATASET_VERSION}")
-    missing = [k for k in ARRAYS if k not in z.files]
+    if version not in READABLE_VERSIONS:
+        raise DemoFormatError(f"{path}: dataset version {version}, this code reads "
+                              f"{', '.join(map(str, READABLE_VERSIONS))}")
+    missing = [k for k in ARRAYS + F_PRO[version] if k not in z.files]
     if missing:
         raise DemoFormatError(f"{path}: not a demo dataset (no {', '.join(missing)})")
     try:
@@ -88,7 +102,13 @@ def load_demos(path: str | os.PathLike) -> DemoSet:
         meta = None
     if not isinstance(meta, dict):
         raise DemoFormatError(f"{path}: its meta is not a JSON object")
-    d = DemoSet([str(s) for s in z["object_names"]], z["object_id"], z["qpos"], z["f_pro"], z["action"],
+    qpos = z["qpos"]
+    if version == 1:
+        f_pro = z["f_pro"]
+    else:
+        head = int(z["f_pro_head"])
+        f_pro = np.concatenate([qpos[..., :head], z["f_pro_tail"]], -1) if qpos.ndim == 3 else z["f_pro_tail"]
+    d = DemoSet([str(s) for s in z["object_names"]], z["object_id"], qpos, f_pro, z["action"],
                 z["success"], meta, z["source"] if "source" in z.files else None)
     trajectories = (d.qpos, d.f_pro, d.action)
     n = d.object_id.shape[0] if d.object_id.ndim == 1 else -1
