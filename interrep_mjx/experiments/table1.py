@@ -63,6 +63,9 @@ def parse_args(argv=None) -> argparse.Namespace:
     p.add_argument("--demos", default=None, help="demo .npz for all runs (default: generated into --out)")
     p.add_argument("--demo_candidates", type=int, default=64, help="synthesis candidates per object and round")
     p.add_argument("--demo_rounds", type=int, default=4, help="synthesis rounds")
+    p.add_argument("--demo_keep", type=int, default=16,
+                   help="synthesised demos kept per object (a clone's success rises with them: docs/results.md)")
+    p.add_argument("--demo_eval", type=int, default=32, help="rollouts of each object's final synthesised grasp")
     p.add_argument("--demo_noise", default="0.01,0.05", help="ARM,HAND: the demos' DART noise std")
     p.add_argument("--expert_iters", type=int, default=0,
                    help="iterations of a state-feature expert whose demos join the synthesised ones (0: none)")
@@ -153,7 +156,8 @@ def _run_table(args, t0: float) -> dict:
             from interrep_mjx.demos import synthesize
             synthesize.main(["--out", str(demos), "--objects", str(args.objects), "--object-names",
                              ",".join(train_names), "--candidates", str(args.demo_candidates), "--rounds",
-                             str(args.demo_rounds), "--keep", "8", "--noise", args.demo_noise])
+                             str(args.demo_rounds), "--keep", str(args.demo_keep), "--eval", str(args.demo_eval),
+                             "--noise", args.demo_noise])
         if args.expert_iters > 0:
             demos = expert_demos(args, train_names, demos, done, left)
             if demos is None:
