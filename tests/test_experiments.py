@@ -22,7 +22,7 @@ def test_split_is_every_fourth_and_checked(tmp_path):
         table1.split_objects(tmp_path, ["nope"])
 
 
-@pytest.mark.timeout(1200)  # its runs compile cold in CI: over 8 min in a 2-core run of the whole suite
+@pytest.mark.timeout(1800)  # its runs compile cold in CI: over 20 min in a cold 2-core run of the whole suite
 def test_table1_runs_evaluates_and_resumes(tmp_path, demos, capsys):
     meshes = default_object_meshes()
     folder = tmp_path / "objects"
