@@ -1,7 +1,8 @@
 """Scripted grasp on hard GRAB objects, no noise: palm offset_z x offset_y sweep (yaw 0, aligned, flex 1.5,
 lift 1 cm). Prints each rollout's highest and last lift and success.
 
-  python zsweep.py NAMES Z_VALUES Y_VALUES   (comma lists; one world per grid point, one batch)"""
+  python grab7_zsweep.py NAMES Z_VALUES Y_VALUES [KEY=VALUE,...]   (comma lists; one world per grid point, one
+  batch; the optional last argument overrides env config entries, e.g. max_geom_pairs=-1)"""
 import os, sys, time
 import numpy as np, jax, jax.numpy as jnp
 from interrep_mjx.assets import load_objects
@@ -10,7 +11,8 @@ from interrep_mjx.demos.scripted import GraspParams, jit_rollout, rollouts_in_ba
 names = sys.argv[1].split(",")
 zs = [float(v) for v in sys.argv[2].split(",")]
 ys = [float(v) for v in sys.argv[3].split(",")]
-env = make_env("adroit_grasp", load_objects(".grab", names), {})
+overrides = dict(kv.split("=") for kv in sys.argv[4].split(",")) if len(sys.argv) > 4 else {}
+env = make_env("adroit_grasp", load_objects(".grab", names), {k: int(v) for k, v in overrides.items()})
 ext = np.asarray(env.bank.extent)
 names = list(env.bank.names)  # object ids index the bank's order
 grid = [(i, z, y) for i in range(len(names)) for z in zs for y in ys]
