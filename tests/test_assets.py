@@ -8,6 +8,7 @@ import trimesh
 
 from interrep_mjx.assets import ObjectError, default_config, load_mesh, load_object_dir, process_mesh
 from interrep_mjx.assets.procedural import default_object_meshes
+from interrep_mjx.assets.stability import rest_tilt
 
 
 def test_default_set_fits_mjx_and_the_hand(objects):
@@ -32,6 +33,27 @@ def test_concave_object_gets_several_pieces(tmp_path):
     ring = process_mesh(trimesh.creation.annulus(r_min=0.02, r_max=0.035, height=0.03, sections=12), "ring", cfg)
     assert ring.num_hulls >= 3
     assert all(trimesh.Trimesh(v, f).is_convex for v, f in zip(ring.hull_vertices, ring.hull_faces))
+
+
+def test_an_object_that_stands_as_a_mesh_stands_as_hulls(tmp_path):
+    # an egg on a flat base (8 x 8 x 12.6 cm, base disc 2.6 cm across): 16 farthest points keep the
+    # dome and lose the base, and those hulls fall over by themselves; cut again keeping the footprint,
+    # they stand (C MuJoCo, 1 s on the floor alone)
+    sphere = trimesh.creation.icosphere(subdivisions=3, radius=0.04).vertices
+    angle = np.linspace(0, 2 * np.pi, 24, endpoint=False)
+    r = np.sqrt(0.04 ** 2 - 0.03 ** 2)
+    base = np.stack([r * np.cos(angle), r * np.sin(angle), np.full_like(angle, -0.03)], 1)
+    egg = trimesh.convex.convex_hull(np.concatenate([sphere[sphere[:, 2] > -0.03], base]))
+    egg.apply_scale([1, 1, 1.8])
+    tilts = {}
+    for max_tilt in (180.0, 45.0):  # 180: never cut again
+        cfg = default_config()
+        cfg.decompose, cfg.max_rest_tilt, cfg.cache_dir = False, max_tilt, str(tmp_path / str(max_tilt))
+        o = process_mesh(egg, "egg", cfg)
+        assert all(len(v) <= cfg.max_hull_vertices for v in o.hull_vertices)
+        tilts[max_tilt] = rest_tilt(o.hull_vertices, o.com, o.inertia, o.mass)
+    assert tilts[180.0] > 45.0
+    assert tilts[45.0] < 5.0
 
 
 def test_box_inertia_matches_formula():

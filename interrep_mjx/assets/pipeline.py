@@ -26,9 +26,10 @@ import ml_collections
 import numpy as np
 import trimesh
 
+from interrep_mjx.assets.stability import rest_tilt
 from interrep_mjx.files import atomic_savez
 
-PIPELINE_VERSION = 2
+PIPELINE_VERSION = 3
 MESH_SUFFIXES = (".obj", ".stl", ".ply", ".off", ".glb")
 
 
@@ -46,6 +47,7 @@ def default_config() -> ml_collections.ConfigDict:
         extent_range=(0.04, 0.16),  # longest bounding-box side after scaling, metres
         max_faces=20_000,        # larger meshes are refused: CoACD takes ~2 min for 20 K faces on a CPU core
         mass=0.5,                # kg (paper)
+        max_rest_tilt=45.0,      # deg: hulls that tilt more in 1 s on the table alone are cut again, keeping the footprint
         cache_dir="",            # "" -> $INTERREP_MJX_CACHE or ~/.cache/interrep_mjx
     ))
 
@@ -90,7 +92,7 @@ def _cache_dir(cfg: ml_collections.ConfigDict) -> Path:
 
 def _cache_key(mesh: trimesh.Trimesh, cfg: ml_collections.ConfigDict) -> str:
     params = {k: cfg[k] for k in ("decompose", "coacd_threshold", "max_hulls", "max_hull_vertices",
-                                  "extent_range", "mass")}
+                                  "extent_range", "mass", "max_rest_tilt")}
     h = hashlib.sha256()
     h.update(np.ascontiguousarray(mesh.vertices, dtype=np.float64).tobytes())
     h.update(np.ascontiguousarray(mesh.faces, dtype=np.int64).tobytes())
@@ -179,28 +181,68 @@ def _scale_to_hand(mesh: trimesh.Trimesh, name: str, extent_range: Sequence[floa
     return float(longest / ext.max())
 
 
-def _reduce_vertices(points: np.ndarray, k: int) -> np.ndarray:
-    """Farthest-point subset of at most k hull vertices (deterministic)."""
-    hull = trimesh.convex.convex_hull(points).vertices
-    if len(hull) <= k:
-        return np.asarray(hull)
-    chosen = [int(np.argmax(np.linalg.norm(hull - hull.mean(0), axis=1)))]
-    dist = np.linalg.norm(hull - hull[chosen[0]], axis=1)
-    for _ in range(k - 1):
+FOOTPRINT_TOL = 0.002  # m: a piece's vertices this close to the object's lowest point are its footprint
+
+
+def _farthest_points(x: np.ndarray, k: int, chosen: list[int]) -> list[int]:
+    """Indices of a farthest-point subset of the rows of x (N, D), grown from ``chosen`` (or, if
+    empty, from the row farthest from the mean) to at most k rows (deterministic)."""
+    chosen = list(chosen) or [int(np.argmax(np.linalg.norm(x - x.mean(0), axis=1)))]
+    dist = np.min([np.linalg.norm(x - x[i], axis=1) for i in chosen], axis=0)
+    while len(chosen) < min(k, len(x)):
         chosen.append(int(np.argmax(dist)))
-        dist = np.minimum(dist, np.linalg.norm(hull - hull[chosen[-1]], axis=1))
-    return np.asarray(hull[chosen])
+        dist = np.minimum(dist, np.linalg.norm(x - x[chosen[-1]], axis=1))
+    return chosen
 
 
-def _pieces(mesh: trimesh.Trimesh, cfg: ml_collections.ConfigDict) -> list[np.ndarray]:
+def _reduce_vertices(points: np.ndarray, k: int, floor_z: float | None = None) -> np.ndarray:
+    """Farthest-point subset of at most k hull vertices (deterministic). floor_z: the object's lowest
+    z; given, the subset starts from the farthest points (at most k / 3) of the piece's footprint
+    (its vertices within FOOTPRINT_TOL of floor_z), which the object stands on."""
+    hull = np.asarray(trimesh.convex.convex_hull(points).vertices)
+    if len(hull) <= k:
+        return hull
+    seed = []
+    if floor_z is not None:
+        foot = np.flatnonzero(hull[:, 2] < floor_z + FOOTPRINT_TOL)
+        if len(foot):
+            seed = [int(foot[i]) for i in _farthest_points(hull[foot, :2], max(3, k // 3), [])]
+    return hull[_farthest_points(hull, k, seed)]
+
+
+def _hulls(pieces: list[np.ndarray], k: int, keep_footprint: bool) -> list[trimesh.Trimesh]:
+    """Convex hulls of at most k vertices of the pieces (V_i, 3) with 4 or more points and a volume."""
+    pieces = [p for p in pieces if len(p) >= 4]
+    floor_z = min(float(p[:, 2].min()) for p in pieces) if keep_footprint and pieces else None
+    hulls = [trimesh.convex.convex_hull(_reduce_vertices(p, k, floor_z)) for p in pieces]
+    return [h for h in hulls if h.volume > 1e-9]
+
+
+def _pieces(mesh: trimesh.Trimesh, cfg: ml_collections.ConfigDict, decimate: bool = True) -> list[np.ndarray]:
+    """Convex pieces (V_i, 3) of the mesh: CoACD's (each cut to max_hull_vertices by CoACD where
+    ``decimate``, else as CoACD made it), or the mesh's connected components."""
     if cfg.decompose:
         import coacd
         coacd.set_log_level("error")
         parts = coacd.run_coacd(
             coacd.Mesh(mesh.vertices, mesh.faces), threshold=cfg.coacd_threshold,
-            max_convex_hull=cfg.max_hulls, decimate=True, max_ch_vertex=cfg.max_hull_vertices, seed=0)
+            max_convex_hull=cfg.max_hulls, decimate=decimate, max_ch_vertex=cfg.max_hull_vertices, seed=0)
         return [np.asarray(v, dtype=np.float64) for v, _ in parts]
     return [np.asarray(c.vertices) for c in mesh.split(only_watertight=False)]
+
+
+def _framed(hulls: list[trimesh.Trimesh], label: str, cfg: ml_collections.ConfigDict) -> list[trimesh.Trimesh]:
+    """The hulls, checked and moved to the object frame convention (bounding-box centre at x = y = 0,
+    lowest point at z = 0) on the reduced hulls (what collides and renders), not on the raw mesh."""
+    if not hulls:
+        raise ObjectError(f"{label}: convex decomposition produced no solid piece")
+    if len(hulls) > cfg.max_hulls:
+        raise ObjectError(f"{label}: {len(hulls)} convex pieces, more than max_hulls={cfg.max_hulls}")
+    pts = np.concatenate([h.vertices for h in hulls])
+    lo, hi = pts.min(0), pts.max(0)
+    for h in hulls:
+        h.apply_translation([-(lo[0] + hi[0]) / 2, -(lo[1] + hi[1]) / 2, -lo[2]])
+    return hulls
 
 
 def _mass_properties(hulls: list[trimesh.Trimesh], mass: float) -> tuple[np.ndarray, np.ndarray]:
@@ -239,29 +281,23 @@ def _process_repaired(mesh: trimesh.Trimesh, name: str, cfg: ml_collections.Conf
     mesh = mesh.copy()
     mesh.apply_scale(scale)
 
-    hulls = []
-    for pts in _pieces(mesh, cfg):
-        if len(pts) < 4:
-            continue
-        hull = trimesh.convex.convex_hull(_reduce_vertices(pts, cfg.max_hull_vertices))
-        if hull.volume > 1e-9:
-            hulls.append(hull)
-    if not hulls:
-        raise ObjectError(f"{label}: convex decomposition produced no solid piece")
-    if len(hulls) > cfg.max_hulls:
-        raise ObjectError(f"{label}: {len(hulls)} convex pieces, more than max_hulls={cfg.max_hulls}")
-    # frame convention on the reduced hulls (what collides and renders), not on the raw mesh
-    pts = np.concatenate([h.vertices for h in hulls])
-    lo, hi = pts.min(0), pts.max(0)
-    for h in hulls:
-        h.apply_translation([-(lo[0] + hi[0]) / 2, -(lo[1] + hi[1]) / 2, -lo[2]])
+    hulls = _framed(_hulls(_pieces(mesh, cfg), cfg.max_hull_vertices, False), label, cfg)
     com, inertia = _mass_properties(hulls, cfg.mass)
+    tilt = rest_tilt([h.vertices for h in hulls], com, inertia, cfg.mass)
+    footprint = ""
+    if tilt > cfg.max_rest_tilt:  # it topples by itself: cut the pieces again, keeping their footprint
+        kept = _framed(_hulls(_pieces(mesh, cfg, decimate=False), cfg.max_hull_vertices, True), label, cfg)
+        kept_com, kept_inertia = _mass_properties(kept, cfg.mass)
+        kept_tilt = rest_tilt([h.vertices for h in kept], kept_com, kept_inertia, cfg.mass)
+        footprint = f"; it toppled ({tilt:.0f} deg in 1 s), with the footprint kept {kept_tilt:.0f} deg"
+        if kept_tilt <= cfg.max_rest_tilt:
+            hulls, com, inertia = kept, kept_com, kept_inertia
     asset = ObjectAsset(
         name=name, hull_vertices=tuple(np.asarray(h.vertices) for h in hulls),
         hull_faces=tuple(np.asarray(h.faces) for h in hulls), mass=float(cfg.mass), com=com,
         inertia=inertia, scale=scale, extent=np.asarray(mesh.extents), source=source)
     _save_cached(cached, asset)
-    say(f"{label}: {len(hulls)} convex pieces in {time.time() - t0:.1f} s"
+    say(f"{label}: {len(hulls)} convex pieces in {time.time() - t0:.1f} s{footprint}"
           + (" (not watertight: CoACD remeshed it first)" if remeshed else ""))
     return asset
 

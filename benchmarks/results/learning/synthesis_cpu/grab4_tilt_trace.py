@@ -1,0 +1,46 @@
+"""Per-step trace of scripted grasps (no noise) on four GRAB objects without a demo: the object's lift and tilt
+(angle of its z axis from vertical), the palm site's height above the object's base, the hand parts in contact
+with it (of 6) and the arm's vertical slide ARTy; every 10 steps. Grasp: yaw 0, aligned, offset_y -2 cm, flex 1.5,
+lift 1 cm, offset_z as listed.
+  python grab4_tilt_trace.py   (CPU, one core: ~6 min, mostly the compile)"""
+import numpy as np, jax, jax.numpy as jnp
+from interrep_mjx.assets import load_objects
+from interrep_mjx.envs import make_env
+from interrep_mjx.demos.scripted import GraspParams, ScriptedGrasp, rollout
+cases = [("waterbottle", 0.01), ("waterbottle", 0.05), ("spherelarge", 0.01), ("pyramidlarge", -0.01),
+         ("flashlight", 0.03), ("piggybank", 0.03)]
+env = make_env("adroit_grasp", load_objects(".grab", sorted({c[0] for c in cases})), {})
+bank = list(env.bank.names)
+ids = jnp.array([bank.index(c[0]) for c in cases], jnp.int32)
+n = len(cases)
+off = np.zeros((n, 3), np.float32); off[:, 1] = -0.02; off[:, 2] = [c[1] for c in cases]
+p = GraspParams(offset=jnp.asarray(off), yaw=jnp.zeros(n), align=jnp.ones(n), flex=jnp.full(n, 1.5),
+                lift=jnp.full(n, 0.01))
+script = ScriptedGrasp(env)
+
+def run(k):
+    b = ids.shape[0]
+    k_reset, _ = jax.random.split(k)
+    state = jax.vmap(env.reset)(jax.random.split(k_reset, b), ids)
+    plan = jax.vmap(script.plan)(state, p)
+    toward = jax.vmap(env.action_toward)
+    def body(carry, _):
+        st, sc = carry
+        sc, target = jax.vmap(script.act)(sc, st, p)
+        nxt = jax.vmap(env.step)(st, toward(st.data.ctrl, target))
+        out = dict(pos=nxt.obs["object_pos"], quat=nxt.obs["object_quat"], palm=nxt.obs["fingertips"][:, -1],
+                   contacts=nxt.metrics["num_contacts_hand_object"], lift=nxt.metrics["lift_height"],
+                   arty=nxt.data.qpos[:, 1])
+        return (nxt, sc), out
+    _, traj = jax.lax.scan(body, (state, plan), None, length=env.horizon)
+    return traj
+
+tr = jax.tree.map(np.asarray, jax.jit(run)(jax.random.PRNGKey(0)))
+w, x, y = tr["quat"][..., 0], tr["quat"][..., 1], tr["quat"][..., 2]
+tilt = np.degrees(np.arccos(np.clip(1 - 2 * (x * x + y * y), -1, 1)))  # object z axis vs world z
+for j, c in enumerate(cases):
+    print(c, f"height {100 * float(env.bank.extent[ids[j]][2]):.1f} cm")
+    for t in range(0, env.horizon, 10):
+        print(f"  t={t:3d} lift={100 * tr['lift'][t, j]:5.1f} cm tilt={tilt[t, j]:5.1f} deg "
+              f"palm-base={100 * (tr['palm'][t, j, 2] - tr['pos'][t, j, 2]):5.1f} cm contacts={tr['contacts'][t, j]:.0f} "
+              f"ARTy={tr['arty'][t, j]:.3f}")
