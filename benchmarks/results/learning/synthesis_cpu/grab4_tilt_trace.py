@@ -2,14 +2,20 @@
 (angle of its z axis from vertical), the palm site's height above the object's base, the hand parts in contact
 with it (of 6) and the arm's vertical slide ARTy; every 10 steps. Grasp: yaw 0, aligned, offset_y -2 cm, flex 1.5,
 lift 1 cm, offset_z as listed.
-  python grab4_tilt_trace.py   (CPU, one core: ~6 min, mostly the compile)"""
+  python grab4_tilt_trace.py [SOURCE NAME:Z,...]   (CPU, one core: ~6 min, mostly the compile; SOURCE: a mesh
+  folder or "embedded"; default: the six cases below on .grab)"""
+import sys
 import numpy as np, jax, jax.numpy as jnp
 from interrep_mjx.assets import load_objects
 from interrep_mjx.envs import make_env
 from interrep_mjx.demos.scripted import GraspParams, ScriptedGrasp, rollout
 cases = [("waterbottle", 0.01), ("waterbottle", 0.05), ("spherelarge", 0.01), ("pyramidlarge", -0.01),
          ("flashlight", 0.03), ("piggybank", 0.03)]
-env = make_env("adroit_grasp", load_objects(".grab", sorted({c[0] for c in cases})), {})
+source = ".grab"
+if len(sys.argv) > 2:
+    source, cases = sys.argv[1], [(c.split(":")[0], float(c.split(":")[1])) for c in sys.argv[2].split(",")]
+names = sorted({c[0] for c in cases})
+env = make_env("adroit_grasp", load_objects(None if source == "embedded" else source, names), {})
 bank = list(env.bank.names)
 ids = jnp.array([bank.index(c[0]) for c in cases], jnp.int32)
 n = len(cases)

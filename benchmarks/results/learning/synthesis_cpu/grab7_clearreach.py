@@ -2,7 +2,7 @@
 arm's three slides only (the pitch ARRx stays at its reset value, so the hand does not swing down on the way) and
 sits at least CLEARANCE above the object's top; descend, close and lift are the stock script's.
 
-  python grab7_clearreach.py trace              per-step trace of the grab4_tilt_trace.py cases
+  python grab7_clearreach.py trace [ARGS]       per-step trace of grab4_tilt_trace.py (its arguments)
   python grab7_clearreach.py synth ARGS...      demos.synthesize with this script (its flags)"""
 import sys
 import jax, jax.numpy as jnp, numpy as np
@@ -35,7 +35,7 @@ class ClearReach(scripted.ScriptedGrasp):
 if __name__ == "__main__":
     scripted.ScriptedGrasp = ClearReach
     if sys.argv[1] == "trace":
-        sys.argv = sys.argv[:1]
+        sys.argv = sys.argv[:1] + sys.argv[2:]
         import runpy
         runpy.run_path(__file__.replace("grab7_clearreach.py", "grab4_tilt_trace.py"), run_name="__main__")
     else:

@@ -1,5 +1,6 @@
 """Synthesis (demos.synthesize's flags) with the lift re-solved by the arm's three slides only, the grasp's pitch kept:
-  python grab7_slidelift.py --out X.npz --objects .grab --object-names ... (as demos.synthesize)"""
+  python grab7_slidelift.py --out X.npz --objects .grab --object-names ... (as demos.synthesize)
+  python grab7_slidelift.py trace [ARGS]   per-step trace of grab4_tilt_trace.py (its arguments) with this lift"""
 import sys, json
 import jax, numpy as np
 import interrep_mjx.demos.scripted as scripted
@@ -23,6 +24,12 @@ class SlideLift(scripted.ScriptedGrasp):
         finally:
             self._ik = orig
 
-scripted.ScriptedGrasp = SlideLift
-from interrep_mjx.demos import synthesize
-synthesize.main(sys.argv[1:])
+if __name__ == "__main__":
+    scripted.ScriptedGrasp = SlideLift
+    if sys.argv[1] == "trace":
+        import runpy
+        sys.argv = sys.argv[:1] + sys.argv[2:]
+        runpy.run_path(__file__.replace("grab7_slidelift.py", "grab4_tilt_trace.py"), run_name="__main__")
+    else:
+        from interrep_mjx.demos import synthesize
+        synthesize.main(sys.argv[1:])
