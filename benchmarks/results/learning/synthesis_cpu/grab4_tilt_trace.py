@@ -8,7 +8,9 @@ import sys
 import numpy as np, jax, jax.numpy as jnp
 from interrep_mjx.assets import load_objects
 from interrep_mjx.envs import make_env
-from interrep_mjx.demos.scripted import GraspParams, ScriptedGrasp, rollout
+from interrep_mjx.demos import scripted
+from interrep_mjx.demos.scripted import GraspParams
+from script_variants import rollout
 cases = [("waterbottle", 0.01), ("waterbottle", 0.05), ("spherelarge", 0.01), ("pyramidlarge", -0.01),
          ("flashlight", 0.03), ("piggybank", 0.03)]
 source = ".grab"
@@ -22,26 +24,14 @@ n = len(cases)
 off = np.zeros((n, 3), np.float32); off[:, 1] = -0.02; off[:, 2] = [c[1] for c in cases]
 p = GraspParams(offset=jnp.asarray(off), yaw=jnp.zeros(n), align=jnp.ones(n), flex=jnp.full(n, 1.5),
                 lift=jnp.full(n, 0.01))
-script = ScriptedGrasp(env)
+script = scripted.ScriptedGrasp(env)  # a variant's, where it runs this file
 
-def run(k):
-    b = ids.shape[0]
-    k_reset, _ = jax.random.split(k)
-    state = jax.vmap(env.reset)(jax.random.split(k_reset, b), ids)
-    plan = jax.vmap(script.plan)(state, p)
-    toward = jax.vmap(env.action_toward)
-    def body(carry, _):
-        st, sc = carry
-        sc, target = jax.vmap(script.act)(sc, st, p)
-        nxt = jax.vmap(env.step)(st, toward(st.data.ctrl, target))
-        out = dict(pos=nxt.obs["object_pos"], quat=nxt.obs["object_quat"], palm=nxt.obs["fingertips"][:, -1],
-                   contacts=nxt.metrics["num_contacts_hand_object"], lift=nxt.metrics["lift_height"],
-                   arty=nxt.data.qpos[:, 1])
-        return (nxt, sc), out
-    _, traj = jax.lax.scan(body, (state, plan), None, length=env.horizon)
-    return traj
+def outputs(nxt):
+    return dict(pos=nxt.obs["object_pos"], quat=nxt.obs["object_quat"], palm=nxt.obs["fingertips"][:, -1],
+                contacts=nxt.metrics["num_contacts_hand_object"], lift=nxt.metrics["lift_height"],
+                arty=nxt.data.qpos[:, 1])
 
-tr = jax.tree.map(np.asarray, jax.jit(run)(jax.random.PRNGKey(0)))
+tr = jax.tree.map(np.asarray, jax.jit(lambda k: rollout(env, script, k, ids, p, outputs)[1])(jax.random.PRNGKey(0)))
 w, x, y = tr["quat"][..., 0], tr["quat"][..., 1], tr["quat"][..., 2]
 tilt = np.degrees(np.arccos(np.clip(1 - 2 * (x * x + y * y), -1, 1)))  # object z axis vs world z
 for j, c in enumerate(cases):

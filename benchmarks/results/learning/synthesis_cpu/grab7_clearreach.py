@@ -33,11 +33,5 @@ class ClearReach(scripted.ScriptedGrasp):
 
 
 if __name__ == "__main__":
-    scripted.ScriptedGrasp = ClearReach
-    if sys.argv[1] == "trace":
-        sys.argv = sys.argv[:1] + sys.argv[2:]
-        import runpy
-        runpy.run_path(__file__.replace("grab7_clearreach.py", "grab4_tilt_trace.py"), run_name="__main__")
-    else:
-        from interrep_mjx.demos import synthesize
-        synthesize.main(sys.argv[2:])
+    from script_variants import main
+    main(ClearReach)

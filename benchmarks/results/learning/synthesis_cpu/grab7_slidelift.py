@@ -25,11 +25,5 @@ class SlideLift(scripted.ScriptedGrasp):
             self._ik = orig
 
 if __name__ == "__main__":
-    scripted.ScriptedGrasp = SlideLift
-    if sys.argv[1] == "trace":
-        import runpy
-        sys.argv = sys.argv[:1] + sys.argv[2:]
-        runpy.run_path(__file__.replace("grab7_slidelift.py", "grab4_tilt_trace.py"), run_name="__main__")
-    else:
-        from interrep_mjx.demos import synthesize
-        synthesize.main(sys.argv[1:])
+    from script_variants import main
+    main(SlideLift)
