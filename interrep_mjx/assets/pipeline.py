@@ -281,17 +281,19 @@ def _process_repaired(mesh: trimesh.Trimesh, name: str, cfg: ml_collections.Conf
     mesh = mesh.copy()
     mesh.apply_scale(scale)
 
-    hulls = _framed(_hulls(_pieces(mesh, cfg), cfg.max_hull_vertices, False), label, cfg)
-    com, inertia = _mass_properties(hulls, cfg.mass)
-    tilt = rest_tilt([h.vertices for h in hulls], com, inertia, cfg.mass)
+    def solid(pieces: list[np.ndarray], keep_footprint: bool):
+        """(hulls in the object frame, com, inertia, rest tilt [deg]) of the pieces."""
+        hulls = _framed(_hulls(pieces, cfg.max_hull_vertices, keep_footprint), label, cfg)
+        com, inertia = _mass_properties(hulls, cfg.mass)
+        return hulls, com, inertia, rest_tilt([h.vertices for h in hulls], com, inertia, cfg.mass)
+
+    hulls, com, inertia, tilt = solid(_pieces(mesh, cfg), False)
     footprint = ""
     if tilt > cfg.max_rest_tilt:  # it topples by itself: cut the pieces again, keeping their footprint
-        kept = _framed(_hulls(_pieces(mesh, cfg, decimate=False), cfg.max_hull_vertices, True), label, cfg)
-        kept_com, kept_inertia = _mass_properties(kept, cfg.mass)
-        kept_tilt = rest_tilt([h.vertices for h in kept], kept_com, kept_inertia, cfg.mass)
-        footprint = f"; it toppled ({tilt:.0f} deg in 1 s), with the footprint kept {kept_tilt:.0f} deg"
-        if kept_tilt <= cfg.max_rest_tilt:
-            hulls, com, inertia = kept, kept_com, kept_inertia
+        kept = solid(_pieces(mesh, cfg, decimate=False), True)
+        footprint = f"; it toppled ({tilt:.0f} deg in 1 s), with the footprint kept {kept[3]:.0f} deg"
+        if kept[3] <= cfg.max_rest_tilt:
+            hulls, com, inertia, tilt = kept
     asset = ObjectAsset(
         name=name, hull_vertices=tuple(np.asarray(h.vertices) for h in hulls),
         hull_faces=tuple(np.asarray(h.faces) for h in hulls), mass=float(cfg.mass), com=com,
