@@ -7,7 +7,8 @@ to the object's yaw, and how far the fingers flex. The script:
   descend [t_descend, t_close): straight down to the grasp point,
   close   [t_close, t_lift):    fingers to the closed pose,
   lift    [t_lift, horizon):    palm to target - (object - palm at lift start), re-solved by IK,
-                                plus a slow integral term on the object's position error.
+                                plus a slow integral term on the object's position error, engaged
+                                once the object is within phases["settle_radius"] of the target.
 Arm joints are servoed with gravity compensation (``kinematics.servo_ctrl``); the
 resulting ctrl is mapped back to the env's [-1, 1] actions.
 """
@@ -154,7 +155,7 @@ class ScriptedGrasp:
                               lambda: script.q_lift)
         err = state.info["target_pos"] - obj
         gain = ph["integral_gain"]
-        settle = (t >= ph["t_lift"]) & (jnp.linalg.norm(err) < 0.05)  # no wind-up on the way up
+        settle = (t >= ph["t_lift"]) & (jnp.linalg.norm(err) < ph["settle_radius"])  # no wind-up on the way up
         integral = jnp.where(settle, script.integral + jnp.clip(gain * err, -0.002, 0.002),
                              script.integral)
         a = jnp.clip((t - ph["t_descend"]) / (ph["t_close"] - ph["t_descend"]), 0.0, 1.0)

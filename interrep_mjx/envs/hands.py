@@ -28,7 +28,7 @@ from interrep_mjx.envs.scene import SceneSource, scene_path
 
 # Scripted-grasp timing (env steps) for the 200-step Adroit protocol; see demos/scripted.py.
 ADROIT_PHASES = dict(t_descend=25, t_close=45, t_lift=70, approach_height=0.08, integral_gain=0.04,
-                     max_yaw=0.4)
+                     settle_radius=0.05, max_yaw=0.4)
 
 HANDS = {
     "adroit": dict(
