@@ -63,8 +63,9 @@ def test_dapg_iteration_logs_its_diagnostics_and_bc_check_runs(env, state_setup)
 
 
 def test_default_noise_keeps_a_demo_replay_succeeding(env, demos, vstep):
-    """The demos' actions replayed open loop from their starts, plus Gaussian noise: at the env's
-    default initial std (arm, hand) they still grasp; at std 1 (the paper's initial log-std 0) none does."""
+    """The demos' actions replayed open loop from their starts over the demos' length (320 steps, the
+    length their success was judged at), plus Gaussian noise: at the env's default initial std (arm,
+    hand) they still grasp; at std 1 (the paper's initial log-std 0) none does."""
     pick = np.arange(3) % len(demos)               # 3 worlds: the compiled step of the other tests
     d = demos.subset(pick)
     starts = demo_starts(env, d)
@@ -74,7 +75,7 @@ def test_default_noise_keeps_a_demo_replay_succeeding(env, demos, vstep):
         std = env.per_part(arm, hand)
         state = reset(jax.random.split(jax.random.PRNGKey(seed), 3), *starts)
         key = jax.random.PRNGKey(seed + 1)
-        for t in range(env.horizon):
+        for t in range(d.action.shape[1]):
             key, k = jax.random.split(key)
             state = vstep(state, jnp.asarray(d.action[:, t]) + std * jax.random.normal(k, (3, env.action_size)))
         return np.asarray(state.metrics["success"])

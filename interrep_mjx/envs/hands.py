@@ -29,7 +29,7 @@ from interrep_mjx.envs.scene import SceneSource, scene_path
 # Scripted-grasp timing (env steps) for the 200-step Adroit protocol; see demos/scripted.py.
 # settle_radius: the lift integral runs within it of the target [m] (docs/design-choices.md, "Demonstrations").
 ADROIT_PHASES = dict(t_descend=25, t_close=45, t_lift=70, approach_height=0.08, integral_gain=0.04,
-                     settle_radius=0.05, max_yaw=0.4)
+                     settle_radius=0.1, max_yaw=0.4)
 
 HANDS = {
     "adroit": dict(
@@ -62,8 +62,9 @@ HANDS = {
         # per finger (ab/adduction, 3 flexions); thumb: opposition, rotation, 2 flexions
         close_pose=lambda f: [0, .7 * f, .8 * f, .6 * f] * 3 + [1.3, .3 + .3 * f, .6 * f, .6 * f],
         open_pose=[0.0] * 12 + [1.3, 0.0, 0.0, 0.0],  # thumb opposed before the close: no sweep
-        # the Allegro protocol has a 60-step horizon: the same script, about 2.3x faster
-        phases=dict(ADROIT_PHASES, t_descend=8, t_close=16, t_lift=32),
+        # the Allegro protocol has a 60-step horizon: the same script, about 2.3x faster; its 0.03 kg
+        # objects do not slip in the hand, and its demos were made with the lift integral within 5 cm
+        phases=dict(ADROIT_PHASES, t_descend=8, t_close=16, t_lift=32, settle_radius=0.05),
     ),
 }
 
