@@ -5,6 +5,7 @@
   python benchmarks/clone.py --demos D.npz --feature interrep --encoder random --image_size 64 --no-replay \
       --bc 1e-3:300,1e-3:300:wd=0.1,1e-3:300:noise=0.5
   python benchmarks/clone.py --demos D.npz --feature interrep ... --starts random:32 --seeds 0,1,2
+  python benchmarks/clone.py --demos G.npz --objects ../shared/objects/grab --bc "" --noise 0:0   # replay only
 
 For every noise level (std of Gaussian noise on the arm and hand actions, in [-1, 1] action units):
 * replay: the demos' recorded actions, open loop, from each demo's own start (object, placement, yaw);
@@ -79,6 +80,7 @@ def main(argv=None) -> dict:
     p.add_argument("--demos", required=True)
     p.add_argument("--object-names", dest="object_names", default=None,
                    help="comma list: only the demos of these objects (default: all)")
+    p.add_argument("--objects", default=None, help="the demos' object folder (default: the embedded set)")
     p.add_argument("--feature", default="state", help="the clone's inputs (any train.py --feature)")
     p.add_argument("--encoder", default="random", help="visual features: 'random' or a weights file (train.py's)")
     p.add_argument("--image_size", type=int, default=224, help="visual features: rendered image side, px")
@@ -102,7 +104,7 @@ def main(argv=None) -> dict:
         raw = raw.subset(np.flatnonzero([raw.object_names[i] in keep for i in raw.object_id]))
     names = sorted({raw.object_names[i] for i in raw.object_id})
     env = make_env("adroit_grasp" if raw.meta.get("hand", "adroit") == "adroit" else "allegro_grasp",
-                   load_objects(None, names), raw.meta.get("action_mapping"))  # the demos' arm mapping
+                   load_objects(args.objects, names), raw.meta.get("action_mapping"))  # the demos' arm mapping
     demos = remap_objects(raw, list(env.bank.names))
     demos = demos.subset(np.arange(len(demos)))
     demos.qpos, demos.f_pro, demos.action = (x[:, :env.horizon] for x in (demos.qpos, demos.f_pro, demos.action))
@@ -112,8 +114,9 @@ def main(argv=None) -> dict:
                feature=args.feature, seeds=seeds, starts=args.starts, replay={}, clone={})
 
     def draws(fn, arm, hand):
+        """fn(std, key) -> success (per episode or its mean), averaged over the noise draws."""
         reps = 1 if arm == hand == 0 else args.repeats
-        return float(np.mean([fn(env.per_part(arm, hand), jax.random.PRNGKey(k)) for k in range(reps)]))
+        return np.mean([np.asarray(fn(env.per_part(arm, hand), jax.random.PRNGKey(k))) for k in range(reps)], 0)
 
     if not args.no_replay:
         actions = jnp.asarray(demos.action).swapaxes(0, 1)                       # (T, D, A)
@@ -126,45 +129,55 @@ def main(argv=None) -> dict:
                 a, k = x
                 return jax.vmap(env.step)(s, a + std * jax.random.normal(k, a.shape)), None
             state, _ = jax.lax.scan(body, state, (actions, jax.random.split(key, actions.shape[0])))
-            return state.metrics["success"].mean()
+            return state.metrics["success"]
 
+        out["replay_per_object"] = {}
         for arm, hand in noises:
-            out["replay"][f"{arm}:{hand}"] = rate = draws(replay, arm, hand)
+            per_demo = draws(replay, arm, hand)
+            out["replay"][f"{arm}:{hand}"] = rate = float(per_demo.mean())
+            out["replay_per_object"][f"{arm}:{hand}"] = {
+                name: float(per_demo[demos.object_id == i].mean())
+                for i, name in enumerate(env.bank.names) if (demos.object_id == i).any()}
             print(f"replay, noise {arm}/{hand}: success {100 * rate:.1f} %", flush=True)
 
-    encoder = None
-    if uses_vision(args.feature):
-        encoder = make_encoder("vit_s16", None if args.encoder == "random" else args.encoder,
-                               image_size=args.image_size)
-        out.update(encoder=encoder.source, image_size=args.image_size)
-    aux = None if encoder is None else encoder.variables
-    observer, _ = build_observer(env, args.feature, encoder)
-    samples = demo_inputs(env, observer, demos, aux, jax.random.PRNGKey(7))
-    nets = make_networks(env.action_size)
-    norm = Normalizer.fit(samples.pro, samples.vis)
-    eval_starts = starts if kind == "demos" else random_starts(env, jax.random.PRNGKey(99), int(count))
-    run = clone_rollout(env, observer, nets, norm, eval_starts, aux)
-    for text, setting in _bc_settings(args.bc):
-        clone = jax.jit(lambda p, k: behaviour_clone(
-            nets, p, norm, samples, k, setting["epochs"], 64, setting["lr"],
-            weight_decay=setting["weight_decay"], vis_noise=setting["vis_noise"]))
-        per_seed = {}
-        for seed in seeds:
-            t0 = time.time()
-            p0 = init_params(nets, jax.random.PRNGKey(2 * seed), observer.pro_dim, observer.vis_dim, env.action_size)
-            params, losses = clone(p0, jax.random.PRNGKey(2 * seed + 1))
-            mean, _ = action_dist(nets, params, norm, samples.pro, samples.vis)
-            err = np.asarray(mean - samples.action)
-            row = dict(loss_first=float(losses[0]), loss_last=float(losses[-1]),
-                       rms_arm=float(np.sqrt((err[:, :env.num_arm] ** 2).mean())),
-                       rms_hand=float(np.sqrt((err[:, env.num_arm:] ** 2).mean())), bc_s=time.time() - t0, success={})
-            for arm, hand in noises:
-                row["success"][f"{arm}:{hand}"] = rate = draws(functools.partial(run, params), arm, hand)
-                print(f"clone {text} seed {seed} (rms arm {row['rms_arm']:.4f}, hand {row['rms_hand']:.4f}), "
-                      f"noise {arm}/{hand}: success {100 * rate:.1f} %", flush=True)
-            per_seed[str(seed)] = row
-        out["clone"][text] = dict(setting, per_seed=per_seed, success={
-            k: float(np.mean([r["success"][k] for r in per_seed.values()])) for k in per_seed[str(seeds[0])]["success"]})
+    settings = _bc_settings(args.bc)
+    if settings:  # --bc '': the replays only
+        encoder = None
+        if uses_vision(args.feature):
+            encoder = make_encoder("vit_s16", None if args.encoder == "random" else args.encoder,
+                                   image_size=args.image_size)
+            out.update(encoder=encoder.source, image_size=args.image_size)
+        aux = None if encoder is None else encoder.variables
+        observer, _ = build_observer(env, args.feature, encoder)
+        samples = demo_inputs(env, observer, demos, aux, jax.random.PRNGKey(7))
+        nets = make_networks(env.action_size)
+        norm = Normalizer.fit(samples.pro, samples.vis)
+        eval_starts = starts if kind == "demos" else random_starts(env, jax.random.PRNGKey(99), int(count))
+        run = clone_rollout(env, observer, nets, norm, eval_starts, aux)
+        for text, setting in settings:
+            clone = jax.jit(lambda p, k: behaviour_clone(
+                nets, p, norm, samples, k, setting["epochs"], 64, setting["lr"],
+                weight_decay=setting["weight_decay"], vis_noise=setting["vis_noise"]))
+            per_seed = {}
+            for seed in seeds:
+                t0 = time.time()
+                p0 = init_params(nets, jax.random.PRNGKey(2 * seed), observer.pro_dim, observer.vis_dim,
+                                 env.action_size)
+                params, losses = clone(p0, jax.random.PRNGKey(2 * seed + 1))
+                mean, _ = action_dist(nets, params, norm, samples.pro, samples.vis)
+                err = np.asarray(mean - samples.action)
+                row = dict(loss_first=float(losses[0]), loss_last=float(losses[-1]),
+                           rms_arm=float(np.sqrt((err[:, :env.num_arm] ** 2).mean())),
+                           rms_hand=float(np.sqrt((err[:, env.num_arm:] ** 2).mean())), bc_s=time.time() - t0,
+                           success={})
+                for arm, hand in noises:
+                    row["success"][f"{arm}:{hand}"] = rate = float(draws(functools.partial(run, params), arm, hand))
+                    print(f"clone {text} seed {seed} (rms arm {row['rms_arm']:.4f}, hand {row['rms_hand']:.4f}), "
+                          f"noise {arm}/{hand}: success {100 * rate:.1f} %", flush=True)
+                per_seed[str(seed)] = row
+            out["clone"][text] = dict(setting, per_seed=per_seed, success={
+                k: float(np.mean([r["success"][k] for r in per_seed.values()]))
+                for k in per_seed[str(seeds[0])]["success"]})
     path = Path(args.out) if args.out else _common.RESULTS / f"clone_{_common.tag(out['device'])}.json"
     _common.write_json(path.name, out, path.parent)
     return out
