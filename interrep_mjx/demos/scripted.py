@@ -8,8 +8,7 @@ to the object's yaw, and how far the fingers flex. The script:
   close   [t_close, t_lift):    fingers to the closed pose,
   lift    [t_lift, horizon):    palm to target - (object - palm at lift start), re-solved by IK,
                                 plus a slow integral term on the object's position error, engaged
-                                once the object is within phases["settle_radius"] of the target (and, where
-                                phases["settle_speed"] is finite, slower than it vertically [m/s]).
+                                once the object is within phases["settle_radius"] of the target.
 Arm joints are servoed with gravity compensation (``kinematics.servo_ctrl``); the
 resulting ctrl is mapped back to the env's [-1, 1] actions.
 """
@@ -97,7 +96,6 @@ class ScriptedGrasp:
         rng = mj.jnt_range[jnt]
         self._lo, self._hi = jnp.asarray(rng[:, 0]), jnp.asarray(rng[:, 1])
         self._palm_site = int(env._site_ids[-1])
-        self._obj_dof = int(mj.jnt_dofadr[mj.body_jntadr[env._object_body]])  # the object's free joint
         self.phases = hand["phases"]
         # world directions (3, 3) of the three arm slides: the lift integral moves along them
         d = mujoco.MjData(mj)
@@ -157,8 +155,7 @@ class ScriptedGrasp:
                               lambda: script.q_lift)
         err = state.info["target_pos"] - obj
         gain = ph["integral_gain"]
-        still = jnp.abs(state.data.qvel[self._obj_dof + 2]) < ph["settle_speed"]
-        settle = (t >= ph["t_lift"]) & (jnp.linalg.norm(err) < ph["settle_radius"]) & still  # no wind-up on the way up
+        settle = (t >= ph["t_lift"]) & (jnp.linalg.norm(err) < ph["settle_radius"])  # no wind-up on the way up
         integral = jnp.where(settle, script.integral + jnp.clip(gain * err, -0.002, 0.002),
                              script.integral)
         a = jnp.clip((t - ph["t_descend"]) / (ph["t_close"] - ph["t_descend"]), 0.0, 1.0)

@@ -27,10 +27,9 @@ from interrep_mjx.envs.object_bank import ObjectBank
 from interrep_mjx.envs.scene import SceneSource, scene_path
 
 # Scripted-grasp timing (env steps) for the 200-step Adroit protocol; see demos/scripted.py.
-# settle_radius: the lift integral runs within it of the target [m], and only while the object's vertical speed
-# is below settle_speed [m/s] (docs/design-choices.md, "Demonstrations").
+# settle_radius: the lift integral runs within it of the target [m] (docs/design-choices.md, "Demonstrations").
 ADROIT_PHASES = dict(t_descend=25, t_close=45, t_lift=70, approach_height=0.08, integral_gain=0.04,
-                     settle_radius=0.1, settle_speed=float("inf"), max_yaw=0.4)
+                     settle_radius=0.1, max_yaw=0.4)
 
 HANDS = {
     "adroit": dict(
