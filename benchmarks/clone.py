@@ -36,7 +36,7 @@ from interrep_mjx.demos.bc import behaviour_clone
 from interrep_mjx.demos.dataset import load_demos, remap_objects
 from interrep_mjx.envs import make_env
 from interrep_mjx.features import uses_vision
-from interrep_mjx.pipeline import build_observer, demo_inputs, demo_starts, random_starts
+from interrep_mjx.pipeline import build_observer, demo_inputs, demo_starts, make_replay, random_starts
 from interrep_mjx.rl import Normalizer, make_networks
 from interrep_mjx.rl.networks import action_dist, init_params
 from interrep_mjx.rl.rollout import collect
@@ -119,17 +119,8 @@ def main(argv=None) -> dict:
         return np.mean([np.asarray(fn(env.per_part(arm, hand), jax.random.PRNGKey(k))) for k in range(reps)], 0)
 
     if not args.no_replay:
-        actions = jnp.asarray(demos.action).swapaxes(0, 1)                       # (T, D, A)
-
-        @jax.jit
-        def replay(std, key):
-            state = jax.vmap(env.reset_to)(jax.random.split(key, n), *starts)
-
-            def body(s, x):
-                a, k = x
-                return jax.vmap(env.step)(s, a + std * jax.random.normal(k, a.shape)), None
-            state, _ = jax.lax.scan(body, state, (actions, jax.random.split(key, actions.shape[0])))
-            return state.metrics["success"]
+        replay_run = make_replay(env)
+        replay = lambda std, key: replay_run(key, starts, demos.action, std)[0]
 
         out["replay_per_object"] = {}
         for arm, hand in noises:

@@ -82,8 +82,29 @@ def demo_inputs(env, observer: Observer, demos: DemoSet, aux, key: jax.Array, ba
 
 def demo_starts(env, demos: DemoSet) -> Starts:
     """The episode starts (object, placement) of a DemoSet's demos, for ``collect(starts=...)``."""
-    xy, yaw = jax.vmap(env.placement)(jnp.asarray(demos.qpos[:, 0]))
-    return Starts(jnp.asarray(demos.object_id, jnp.int32), xy, yaw)
+    return placed_starts(env, demos.object_id, demos.qpos[:, 0])
+
+
+def placed_starts(env, object_id, qpos) -> Starts:
+    """The episode starts of worlds with objects object_id (B,) at their placements in qpos (B, nq)."""
+    xy, yaw = jax.vmap(env.placement)(jnp.asarray(qpos))
+    return Starts(jnp.asarray(object_id, jnp.int32), xy, yaw)
+
+
+def make_replay(env) -> Callable:
+    """A jitted open-loop replay: (key, starts (Starts of D), actions (D, T, A), std (A,)) -> (success at the
+    last step (D,), qpos before each step (D, T, nq)): each world reset to its start, then the actions plus
+    Gaussian noise of std (zeros: none) in [-1, 1] action units."""
+    def one(key, start, actions, std):
+        k_reset, k_noise = jax.random.split(key)
+        state = env.reset_to(k_reset, *start)
+        noise = std * jax.random.normal(k_noise, actions.shape)
+        final, qpos = jax.lax.scan(lambda s, a: (env.step(s, a), s.data.qpos), state, actions + noise)
+        return final.metrics["success"] > 0, qpos
+
+    run = jax.jit(jax.vmap(one, in_axes=(0, 0, 0, None)))
+    return lambda key, starts, actions, std: run(jax.random.split(key, starts.object_id.shape[0]), starts,
+                                                 jnp.asarray(actions), jnp.asarray(std, jnp.float32))
 
 
 def random_starts(env, key: jax.Array, n: int) -> Starts:

@@ -56,6 +56,12 @@ def test_search_improves_its_score_over_rounds(env):
         assert r["score_by_round"][-1] > r["score_by_round"][0], (name, r["score_by_round"])
         assert r["candidates_tried"] == 6 * 3 + 2
     assert len(demos) == sum(r["demos"] for r in report["objects"].values())
+    # the kept demos that replay open loop come first in the count; a demo set's replay is measured here
+    replaying = sum(r["demos_replaying"] for r in report["objects"].values())
+    assert all(r["demos_replaying"] <= r["demos"] <= 2 for r in report["objects"].values())
+    if len(demos):
+        success, _ = _replay(env, demos, demos.action)
+        assert success.sum() == replaying
     assert demos.action.shape[1:] == (150, env.action_size) and np.abs(demos.action).max(initial=0) <= 1
     assert demos.meta["generator"] == "cem_grasp_synthesis" and demos.meta["hand"] == "adroit"
 
@@ -73,17 +79,11 @@ def expert_run():
 def _replay(env, demos, labels):
     """Each demo's labels, open loop from its start in a fresh world: (success (D,), qpos (D, T, nq))."""
     import jax
-    import jax.numpy as jnp
 
-    from interrep_mjx.pipeline import demo_starts
+    from interrep_mjx.pipeline import demo_starts, make_replay
 
-    def replay(key, start, actions):
-        state = env.reset_to(key, *start)
-        final, qpos = jax.lax.scan(lambda s, a: (env.step(s, a), s.data.qpos), state, actions)
-        return final.metrics["success"], qpos
-
-    keys = jax.random.split(jax.random.PRNGKey(0), len(demos))
-    return jax.tree.map(np.asarray, jax.jit(jax.vmap(replay))(keys, demo_starts(env, demos), jnp.asarray(labels)))
+    out = make_replay(env)(jax.random.PRNGKey(0), demo_starts(env, demos), labels, np.zeros(env.action_size))
+    return jax.tree.map(np.asarray, out)
 
 
 @pytest.mark.timeout(900)  # the policy's rollout and the replay compile: ~6 min on a loaded CPU core

@@ -12,7 +12,10 @@ last lift, as fractions of the target height: a lift that falls off still beats 
 that holds beats one that drops. A last round rolls out each object's final mean grasp
 (``eval_rollouts`` placements): its success rate is the object's synthesis success.
 
-Every successful rollout, of any round, is a demonstration (the latest ``keep`` per object).
+Every successful rollout, of any round, is a demonstration candidate (the latest ``2 * keep`` per object).
+Each candidate's recorded (clean) actions are then replayed open loop, without noise, from its start: per
+object the ``keep`` latest that replay to success are kept, topped up with the latest that do not where
+fewer replay (a rollout found under DART noise may need the noise's push; its labels alone may not grasp).
 
   python -m interrep_mjx.demos.synthesize --out demos.npz [--objects DIR] [--candidates 64 --rounds 4]
 """
@@ -29,6 +32,7 @@ import numpy as np
 from interrep_mjx.demos.dataset import DemoSet
 from interrep_mjx.demos.generate import demo_meta
 from interrep_mjx.demos.scripted import GraspParams, jit_rollout, rollouts_in_batches
+from interrep_mjx.pipeline import make_replay, placed_starts
 
 # the continuous parameters searched: name, initial mean, initial std, lower and upper bound
 SEARCH_SPACE = (
@@ -89,6 +93,21 @@ def rollout_score(success: np.ndarray, lift_max: np.ndarray, lift_end: np.ndarra
     return success.astype(np.float32) + 0.25 * (frac(lift_max) + frac(lift_end))
 
 
+def _prefer_replaying(env, found: list, keep: int) -> tuple[list, list]:
+    """Per object, the ``keep`` latest candidates whose actions replay open loop (no noise) to success, topped up
+    with the latest that do not: (kept candidates per object, count of those that replay per object)."""
+    flat = [(i, j) for i, f in enumerate(found) for j in range(len(f))]
+    if not flat:
+        return found, [0] * len(found)
+    get = lambda k: np.stack([found[i][j][k] for i, j in flat])
+    starts = placed_starts(env, [i for i, _ in flat], get("qpos")[:, 0])
+    ok, _ = make_replay(env)(jax.random.PRNGKey(0), starts, get("action"), np.zeros(env.action_size))
+    ok = dict(zip(flat, np.asarray(ok).tolist()))
+    kept = [sorted(range(len(f)), key=lambda j: (ok[i, j], j))[-keep:] for i, f in enumerate(found)]  # latest last
+    return ([[f[j] for j in sorted(js)] for f, js in zip(found, kept)],
+            [sum(ok[i, j] for j in js) for i, js in enumerate(kept)])
+
+
 def synthesize_demos(env, seed: int = 0, candidates: int = 64, rounds: int = 4, elite_frac: float = 0.2,
                      keep: int = 16, eval_rollouts: int = 32, batch: int = 4096, steps: int | None = None,
                      noise: tuple[float, float] | None = None,
@@ -115,7 +134,7 @@ def synthesize_demos(env, seed: int = 0, candidates: int = 64, rounds: int = 4, 
         for i in range(o):
             hit = np.flatnonzero(out["success"] & (ids == i))
             found[i].extend({name: out[name][j] for name in ("qpos", "f_pro", "action")} for j in hit)
-            del found[i][:-keep]
+            del found[i][:-2 * keep]
         return out
 
     ids = np.repeat(np.arange(o), candidates)
@@ -138,11 +157,13 @@ def synthesize_demos(env, seed: int = 0, candidates: int = 64, rounds: int = 4, 
     align = np.repeat((search.p_align >= 0.5).astype(np.float32), eval_rollouts)
     out = roll(x, align, ids, jax.random.fold_in(key, 1))
     final = out["success"].reshape(o, eval_rollouts).mean(1)
+    found, replays = _prefer_replaying(env, found, keep)
     wall = time.time() - t0
     if log:
         log(f"synthesis: final grasps succeed {100 * final.mean():.1f} % over {o} objects; "
-            f"objects with a demo {sum(bool(f) for f in found)}/{o}; {wall:.0f} s")
-    per_object = {n: dict(success_rate=float(final[i]), demos=len(found[i]),
+            f"objects with a demo {sum(bool(f) for f in found)}/{o}; {sum(replays)} of {sum(map(len, found))} "
+            f"demos replay open loop; {wall:.0f} s")
+    per_object = {n: dict(success_rate=float(final[i]), demos=len(found[i]), demos_replaying=int(replays[i]),
                           score_by_round=[h["score"][i] for h in history],
                           success_by_round=[h["success"][i] for h in history],
                           grasp=dict(zip([s[0] for s in SEARCH_SPACE], search.mean[i].tolist()),
@@ -150,7 +171,8 @@ def synthesize_demos(env, seed: int = 0, candidates: int = 64, rounds: int = 4, 
                           candidates_tried=candidates * rounds + eval_rollouts)
                   for i, n in enumerate(names)}
     report = dict(objects=per_object, rounds=rounds, candidates=candidates, elite=elite, eval_rollouts=eval_rollouts,
-                  mean_score_by_round=[float(np.mean(h["score"])) for h in history], wall_s=wall)
+                  mean_score_by_round=[float(np.mean(h["score"])) for h in history], wall_s=wall,
+                  replay_success=float(sum(replays) / max(1, sum(map(len, found)))))
     chosen = [(i, d) for i in range(o) for d in found[i]]
     nq, steps_t = env.mj_model.nq, steps or env.horizon
     stack = lambda k, shape: (np.stack([d[k] for _, d in chosen]) if chosen else np.zeros((0, steps_t, *shape), np.float32))
