@@ -56,7 +56,7 @@ def test_search_improves_its_score_over_rounds(env):
         assert r["score_by_round"][-1] > r["score_by_round"][0], (name, r["score_by_round"])
         assert r["candidates_tried"] == 6 * 3 + 2
     assert len(demos) == sum(r["demos"] for r in report["objects"].values())
-    # the kept demos that replay open loop come first in the count; a demo set's replay is measured here
+    # the report's count of kept demos that replay open loop matches a fresh replay of the demo set
     replaying = sum(r["demos_replaying"] for r in report["objects"].values())
     assert all(r["demos_replaying"] <= r["demos"] <= 2 for r in report["objects"].values())
     if len(demos):
