@@ -51,7 +51,7 @@ def test_search_improves_its_score_over_rounds(env):
     """sphere_medium (the scripted grasp's easier object) and box_small (its hardest of the two): the
     rounds' mean score rises on both, and the successes (if any in 150 steps) are demos of the env's shapes."""
     demos, report = synthesize_demos(env, seed=0, candidates=6, rounds=3, keep=2, eval_rollouts=2,
-                                     steps=150, log=None)
+                                     batch=5, steps=150, log=None)  # batches of 5: padded calls
     for name, r in report["objects"].items():
         assert r["score_by_round"][-1] > r["score_by_round"][0], (name, r["score_by_round"])
         assert r["candidates_tried"] == 6 * 3 + 2

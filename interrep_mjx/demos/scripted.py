@@ -231,6 +231,15 @@ def held_after_lift(env: GraspEnv, traj: dict, steps: int = 200, min_height: flo
     return (object_heights(env, traj)[LIFTED_BY:LIFTED_BY + steps] > min_height).all(0)
 
 
+def padded_batch(tree, sl: slice, batch: int):
+    """The rows sl of every (N, ...) array of tree, padded to ``batch`` rows with copies of row 0 (every call of a
+    batched program gets one shape, one compiled program)."""
+    def take(x):
+        part = x[sl]
+        return jnp.concatenate([jnp.asarray(part), jnp.repeat(jnp.asarray(x[:1]), batch - len(part), 0)])
+    return jax.tree.map(take, tree)
+
+
 def rollouts_in_batches(run: Callable, key: jax.Array, object_ids: np.ndarray, inputs,
                         batch: int, keys: tuple[str, ...] = ("qpos", "f_pro", "action"),
                         progress: Callable[[int], None] | None = None) -> dict:
@@ -245,9 +254,7 @@ def rollouts_in_batches(run: Callable, key: jax.Array, object_ids: np.ndarray, i
     out = {k: [] for k in (*keys, "success", "lift_max", "lift_end")}
     for start in range(0, n, batch):
         sl = slice(start, start + batch)
-        pad = batch - len(object_ids[sl])
-        ids = np.concatenate([object_ids[sl], np.repeat(object_ids[:1], pad)]).astype(np.int32)
-        par = jax.tree.map(lambda x: jnp.concatenate([x[sl], jnp.repeat(x[:1], pad, 0)]), inputs)
+        ids, par = padded_batch((np.asarray(object_ids, np.int32), inputs), sl, batch)
         final, traj = run(jax.random.fold_in(key, start), jnp.asarray(ids), par)
         m = len(object_ids[sl])
         for k in keys:

@@ -31,7 +31,7 @@ import numpy as np
 
 from interrep_mjx.demos.dataset import DemoSet
 from interrep_mjx.demos.generate import demo_meta
-from interrep_mjx.demos.scripted import GraspParams, jit_rollout, rollouts_in_batches
+from interrep_mjx.demos.scripted import GraspParams, jit_rollout, padded_batch, rollouts_in_batches
 from interrep_mjx.pipeline import make_replay, placed_starts
 
 # the continuous parameters searched: name, initial mean, initial std, lower and upper bound
@@ -93,16 +93,22 @@ def rollout_score(success: np.ndarray, lift_max: np.ndarray, lift_end: np.ndarra
     return success.astype(np.float32) + 0.25 * (frac(lift_max) + frac(lift_end))
 
 
-def _prefer_replaying(env, found: list, keep: int) -> tuple[list, list]:
+def _prefer_replaying(env, found: list, keep: int, batch: int) -> tuple[list, list]:
     """Per object, the ``keep`` latest candidates whose actions replay open loop (no noise) to success, topped up
-    with the latest that do not: (kept candidates per object, count of those that replay per object)."""
+    with the latest that do not: (kept candidates per object, count of those that replay per object). The
+    replays run ``batch`` worlds per call."""
     flat = [(i, j) for i, f in enumerate(found) for j in range(len(f))]
     if not flat:
         return found, [0] * len(found)
     get = lambda k: np.stack([found[i][j][k] for i, j in flat])
-    starts = placed_starts(env, [i for i, _ in flat], get("qpos")[:, 0])
-    ok, _ = make_replay(env)(jax.random.PRNGKey(0), starts, get("action"), np.zeros(env.action_size))
-    ok = dict(zip(flat, np.asarray(ok).tolist()))
+    replay, still = make_replay(env), np.zeros(env.action_size)
+    ids, first, actions = np.array([i for i, _ in flat], np.int32), get("qpos")[:, 0], get("action")
+    batch = min(batch, len(flat))
+    ok = []
+    for start in range(0, len(flat), batch):
+        i, q, a = padded_batch((ids, first, actions), slice(start, start + batch), batch)
+        ok.extend(np.asarray(replay(jax.random.PRNGKey(0), placed_starts(env, i, q), a, still)[0]).tolist())
+    ok = dict(zip(flat, ok))
     kept = [sorted(range(len(f)), key=lambda j: (ok[i, j], j))[-keep:] for i, f in enumerate(found)]  # latest last
     return ([[f[j] for j in sorted(js)] for f, js in zip(found, kept)],
             [sum(ok[i, j] for j in js) for i, js in enumerate(kept)])
@@ -157,7 +163,7 @@ def synthesize_demos(env, seed: int = 0, candidates: int = 64, rounds: int = 4, 
     align = np.repeat((search.p_align >= 0.5).astype(np.float32), eval_rollouts)
     out = roll(x, align, ids, jax.random.fold_in(key, 1))
     final = out["success"].reshape(o, eval_rollouts).mean(1)
-    found, replays = _prefer_replaying(env, found, keep)
+    found, replays = _prefer_replaying(env, found, keep, batch)
     wall = time.time() - t0
     if log:
         log(f"synthesis: final grasps succeed {100 * final.mean():.1f} % over {o} objects; "
