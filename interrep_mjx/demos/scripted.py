@@ -252,10 +252,11 @@ def rollouts_in_batches(run: Callable, key: jax.Array, object_ids: np.ndarray, i
     after each call (a ``progress.Progress`` of N)."""
     n = len(object_ids)
     out = {k: [] for k in (*keys, "success", "lift_max", "lift_end")}
+    worlds = (np.asarray(object_ids, np.int32), inputs)
     for start in range(0, n, batch):
         sl = slice(start, start + batch)
-        ids, par = padded_batch((np.asarray(object_ids, np.int32), inputs), sl, batch)
-        final, traj = run(jax.random.fold_in(key, start), jnp.asarray(ids), par)
+        ids, par = padded_batch(worlds, sl, batch)
+        final, traj = run(jax.random.fold_in(key, start), ids, par)
         m = len(object_ids[sl])
         for k in keys:
             out[k].append(np.asarray(traj[k]).swapaxes(0, 1)[:m])

@@ -102,12 +102,12 @@ def _prefer_replaying(env, found: list, keep: int, batch: int) -> tuple[list, li
         return found, [0] * len(found)
     get = lambda k: np.stack([found[i][j][k] for i, j in flat])
     replay, still = make_replay(env), np.zeros(env.action_size)
-    ids, first, actions = np.array([i for i, _ in flat], np.int32), get("qpos")[:, 0], get("action")
+    worlds = (placed_starts(env, [i for i, _ in flat], get("qpos")[:, 0]), get("action"))
     batch = min(batch, len(flat))
     ok = []
     for start in range(0, len(flat), batch):
-        i, q, a = padded_batch((ids, first, actions), slice(start, start + batch), batch)
-        ok.extend(np.asarray(replay(jax.random.PRNGKey(0), placed_starts(env, i, q), a, still)[0]).tolist())
+        starts, actions = padded_batch(worlds, slice(start, start + batch), batch)
+        ok.extend(np.asarray(replay(jax.random.PRNGKey(0), starts, actions, still)[0]).tolist())
     ok = dict(zip(flat, ok))
     kept = [sorted(range(len(f)), key=lambda j: (ok[i, j], j))[-keep:] for i, f in enumerate(found)]  # latest last
     return ([[f[j] for j in sorted(js)] for f, js in zip(found, kept)],
