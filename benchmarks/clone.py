@@ -75,6 +75,69 @@ def clone_rollout(env, observer, nets, norm, starts, aux=None):
     return lambda params, std, key: run(params, std, key, noisy=bool(std.max() > 0))
 
 
+def _draws(env, repeats: int, fn, arm: float, hand: float) -> np.ndarray:
+    """fn(std, key) -> success (per episode or its mean), averaged over ``repeats`` noise draws (one if no noise)."""
+    reps = 1 if arm == hand == 0 else repeats
+    return np.mean([np.asarray(fn(env.per_part(arm, hand), jax.random.PRNGKey(k))) for k in range(reps)], 0)
+
+
+def _replays(env, demos, starts, noises, draws) -> dict:
+    """The demos' actions open loop from their own starts, per noise level: overall and per-object success."""
+    replay_run = make_replay(env)
+    replay = lambda std, key: replay_run(key, starts, demos.action, std)[0]
+    out = dict(replay={}, replay_per_object={})
+    for arm, hand in noises:
+        per_demo = draws(replay, arm, hand)
+        out["replay"][f"{arm}:{hand}"] = rate = float(per_demo.mean())
+        out["replay_per_object"][f"{arm}:{hand}"] = {
+            name: float(per_demo[demos.object_id == i].mean())
+            for i, name in enumerate(env.bank.names) if (demos.object_id == i).any()}
+        print(f"replay, noise {arm}/{hand}: success {100 * rate:.1f} %", flush=True)
+    return out
+
+
+def _clones(env, demos, eval_starts, settings, seeds, noises, draws, args) -> dict:
+    """One BC clone per setting and seed on the demos: its fit (loss, RMS action error per part) and its
+    success from ``eval_starts`` per noise level, and the mean over seeds."""
+    out = dict(clone={})
+    encoder = None
+    if uses_vision(args.feature):
+        encoder = make_encoder("vit_s16", None if args.encoder == "random" else args.encoder,
+                               image_size=args.image_size)
+        out.update(encoder=encoder.source, image_size=args.image_size)
+    aux = None if encoder is None else encoder.variables
+    observer, _ = build_observer(env, args.feature, encoder)
+    samples = demo_inputs(env, observer, demos, aux, jax.random.PRNGKey(7))
+    nets = make_networks(env.action_size)
+    norm = Normalizer.fit(samples.pro, samples.vis)
+    run = clone_rollout(env, observer, nets, norm, eval_starts, aux)
+    for text, setting in settings:
+        clone = jax.jit(lambda p, k: behaviour_clone(
+            nets, p, norm, samples, k, setting["epochs"], 64, setting["lr"],
+            weight_decay=setting["weight_decay"], vis_noise=setting["vis_noise"]))
+        per_seed = {}
+        for seed in seeds:
+            t0 = time.time()
+            p0 = init_params(nets, jax.random.PRNGKey(2 * seed), observer.pro_dim, observer.vis_dim,
+                             env.action_size)
+            params, losses = clone(p0, jax.random.PRNGKey(2 * seed + 1))
+            mean, _ = action_dist(nets, params, norm, samples.pro, samples.vis)
+            err = np.asarray(mean - samples.action)
+            row = dict(loss_first=float(losses[0]), loss_last=float(losses[-1]),
+                       rms_arm=float(np.sqrt((err[:, :env.num_arm] ** 2).mean())),
+                       rms_hand=float(np.sqrt((err[:, env.num_arm:] ** 2).mean())), bc_s=time.time() - t0,
+                       success={})
+            for arm, hand in noises:
+                row["success"][f"{arm}:{hand}"] = rate = float(draws(functools.partial(run, params), arm, hand))
+                print(f"clone {text} seed {seed} (rms arm {row['rms_arm']:.4f}, hand {row['rms_hand']:.4f}), "
+                      f"noise {arm}/{hand}: success {100 * rate:.1f} %", flush=True)
+            per_seed[str(seed)] = row
+        out["clone"][text] = dict(setting, per_seed=per_seed, success={
+            k: float(np.mean([r["success"][k] for r in per_seed.values()]))
+            for k in per_seed[str(seeds[0])]["success"]})
+    return out
+
+
 def main(argv=None) -> dict:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--demos", required=True)
@@ -113,62 +176,13 @@ def main(argv=None) -> dict:
     out = dict(device=_common.device_info(), demos=args.demos, demo_meta=demos.meta, num_demos=n, objects=names,
                feature=args.feature, seeds=seeds, starts=args.starts, replay={}, clone={})
 
-    def draws(fn, arm, hand):
-        """fn(std, key) -> success (per episode or its mean), averaged over the noise draws."""
-        reps = 1 if arm == hand == 0 else args.repeats
-        return np.mean([np.asarray(fn(env.per_part(arm, hand), jax.random.PRNGKey(k))) for k in range(reps)], 0)
-
+    draws = functools.partial(_draws, env, args.repeats)
     if not args.no_replay:
-        replay_run = make_replay(env)
-        replay = lambda std, key: replay_run(key, starts, demos.action, std)[0]
-
-        out["replay_per_object"] = {}
-        for arm, hand in noises:
-            per_demo = draws(replay, arm, hand)
-            out["replay"][f"{arm}:{hand}"] = rate = float(per_demo.mean())
-            out["replay_per_object"][f"{arm}:{hand}"] = {
-                name: float(per_demo[demos.object_id == i].mean())
-                for i, name in enumerate(env.bank.names) if (demos.object_id == i).any()}
-            print(f"replay, noise {arm}/{hand}: success {100 * rate:.1f} %", flush=True)
-
+        out.update(_replays(env, demos, starts, noises, draws))
     settings = _bc_settings(args.bc)
     if settings:  # --bc '': the replays only
-        encoder = None
-        if uses_vision(args.feature):
-            encoder = make_encoder("vit_s16", None if args.encoder == "random" else args.encoder,
-                                   image_size=args.image_size)
-            out.update(encoder=encoder.source, image_size=args.image_size)
-        aux = None if encoder is None else encoder.variables
-        observer, _ = build_observer(env, args.feature, encoder)
-        samples = demo_inputs(env, observer, demos, aux, jax.random.PRNGKey(7))
-        nets = make_networks(env.action_size)
-        norm = Normalizer.fit(samples.pro, samples.vis)
         eval_starts = starts if kind == "demos" else random_starts(env, jax.random.PRNGKey(99), int(count))
-        run = clone_rollout(env, observer, nets, norm, eval_starts, aux)
-        for text, setting in settings:
-            clone = jax.jit(lambda p, k: behaviour_clone(
-                nets, p, norm, samples, k, setting["epochs"], 64, setting["lr"],
-                weight_decay=setting["weight_decay"], vis_noise=setting["vis_noise"]))
-            per_seed = {}
-            for seed in seeds:
-                t0 = time.time()
-                p0 = init_params(nets, jax.random.PRNGKey(2 * seed), observer.pro_dim, observer.vis_dim,
-                                 env.action_size)
-                params, losses = clone(p0, jax.random.PRNGKey(2 * seed + 1))
-                mean, _ = action_dist(nets, params, norm, samples.pro, samples.vis)
-                err = np.asarray(mean - samples.action)
-                row = dict(loss_first=float(losses[0]), loss_last=float(losses[-1]),
-                           rms_arm=float(np.sqrt((err[:, :env.num_arm] ** 2).mean())),
-                           rms_hand=float(np.sqrt((err[:, env.num_arm:] ** 2).mean())), bc_s=time.time() - t0,
-                           success={})
-                for arm, hand in noises:
-                    row["success"][f"{arm}:{hand}"] = rate = float(draws(functools.partial(run, params), arm, hand))
-                    print(f"clone {text} seed {seed} (rms arm {row['rms_arm']:.4f}, hand {row['rms_hand']:.4f}), "
-                          f"noise {arm}/{hand}: success {100 * rate:.1f} %", flush=True)
-                per_seed[str(seed)] = row
-            out["clone"][text] = dict(setting, per_seed=per_seed, success={
-                k: float(np.mean([r["success"][k] for r in per_seed.values()]))
-                for k in per_seed[str(seeds[0])]["success"]})
+        out.update(_clones(env, demos, eval_starts, settings, seeds, noises, draws, args))
     path = Path(args.out) if args.out else _common.RESULTS / f"clone_{_common.tag(out['device'])}.json"
     _common.write_json(path.name, out, path.parent)
     return out
