@@ -181,6 +181,22 @@ def test_reward_terms_and_success_counter(env, scripted):
     assert np.asarray(final.metrics["success"]).sum() >= 1
 
 
+def test_lift_overshoot_makes_lifting_past_the_target_cost(objects, env):
+    """R_lift rises to the target height; above it, it stays flat (default) or falls with lift_overshoot."""
+    tent = make_env("adroit_grasp", objects, dict(num_slots=2, lift_overshoot=1.0))
+    state = jax.jit(env.reset)(jax.random.PRNGKey(0), jnp.int32(0))
+    touching = jnp.ones(len(env.part_names))
+
+    def lift(e, rise):
+        obs = {**state.obs, "object_pos": state.info["start_pos"] + jnp.array([0.0, 0.0, rise])}
+        return float(e._reward_terms(state.data, state.info, obs, touching)["lift"])
+
+    rises = [0.05, 0.15, 0.18, 0.25]
+    flat, peaked = [lift(env, r) for r in rises], [lift(tent, r) for r in rises]
+    np.testing.assert_allclose(flat, [1.0, 2.0, 2.0, 2.0], rtol=1e-5)
+    np.testing.assert_allclose(peaked, [1.0, 2.0, 1.7, 1.0], rtol=1e-5)
+
+
 def test_geom_pair_cap_saturation_is_reported(env, scripted, vreset, vstep):
     """max_geom_pairs (default 4) lets MJX collide only the closest hand capsules with each hull:
     a closed hand around the object saturates it and says so; an open hand far away does not."""

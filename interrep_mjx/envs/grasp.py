@@ -12,8 +12,9 @@ more than 10 steps within 3 cm; same reward.
 
 Reward (the paper gives only R = 0.1 R_dis + R_lift + R_succ; formulas are ours):
   R_dis  = -sum_{p in fingertips + palm} min(d_surf(p), dist_clip)   [m, <= 0; dist_clip 0.5]
-  R_lift = gate * (0.5 + 10 * clip(z - z_start, 0, 0.15))                 [0 or 0.5..2]
-           gate = 1 if at least two hand parts (fingers, palm) touch the object
+  R_lift = gate * (0.5 + 10 * (clip(h, 0, 0.15) - lift_overshoot * max(h - 0.15, 0)))   [0 or <= 2]
+           h = z - z_start; gate = 1 if at least two hand parts (fingers, palm) touch the object;
+           lift_overshoot (default 0: flat above the target) makes lifting past the target cost
   R_succ = success_bonus (10) while |object - target| < 3 cm
 d_surf is the exact distance from a point to the surface of the object's convex pieces
 (0 inside a piece).
@@ -50,6 +51,7 @@ def default_config() -> ml_collections.ConfigDict:
         target_height=0.15,
         success_steps=50,
         success_bonus=10.0,
+        lift_overshoot=0.0,       # R_lift's slope above the target height, per its slope below (0: flat)
         reward_config=dict(scales=dict(dist=0.1, lift=1.0, success=1.0)),
         train_objects={},         # name -> proportions: train on the closest shapes ({}: all)
     ))
@@ -125,7 +127,9 @@ class GraspEnv(HandObjectEnv):
     def _reward_terms(self, data: mjx.Data, info: dict, obs: dict, contacts: jax.Array) -> dict:
         cfg = self.config
         gate = (contacts.sum() >= 2).astype(jnp.float32)
-        height = jnp.clip(obs["object_pos"][2] - info["start_pos"][2], 0.0, cfg.target_height)
+        rise = obs["object_pos"][2] - info["start_pos"][2]
+        over = jnp.maximum(rise - cfg.target_height, 0.0)
+        height = jnp.clip(rise, 0.0, cfg.target_height) - cfg.lift_overshoot * over
         near = jnp.linalg.norm(obs["object_pos"] - info["target_pos"]) < cfg.success_radius
         return dict(dist=self._reward_reach(data, info, obs), lift=gate * (0.5 + 10.0 * height),
                     success=cfg.success_bonus * near.astype(jnp.float32))
