@@ -42,7 +42,7 @@
 #                worlds) on LEARN_DEMOS (default benchmarks/results/learning/demos.npz) and their objects;
 #                DIR/learning.tar.gz holds every run's log, config, metrics, curve and latest checkpoint, with
 #                summary.json and curves.png beside it. LEARN_RESUME=<an earlier learning.tar.gz> continues its
-#                runs; LEARN_MEM (0.9) is the GPU memory share of all runs together (less beside SYN_BG); LEARN_ITERS
+#                runs (LEARN_INIT=<one of them>: the other VARIANTS start from its checkpoint); LEARN_MEM (0.9) is the GPU memory share of all runs together (less beside SYN_BG); LEARN_ITERS
 #                caps every run's iterations (141 x 512 worlds x 200 steps = the paper's 14.4 M env steps); LEARN_EVAL=N
 #                then evaluates every run's latest checkpoint (eval.py --episodes N --name train, T_EVAL s)
 #   synthesis    batched grasp synthesis (python -m interrep_mjx.demos.synthesize) on SYN_OBJECTS (default: the
@@ -239,6 +239,8 @@ learning)
   if [ -n "${LEARN_RESUME:-}" ]; then  # a learning.tar.gz of an earlier run: its variants continue
     rm -rf /tmp/learn_prev && mkdir -p /tmp/learn_prev && tar xzf "$LEARN_RESUME" -C /tmp/learn_prev
     resume=(--resume_from /tmp/learn_prev)
+    # LEARN_INIT=<a variant of it>: the variants without a checkpoint there start from that one's (an A/B from it)
+    [ -n "${LEARN_INIT:-}" ] && resume+=(--init_from "/tmp/learn_prev/$LEARN_INIT")
   fi
   timeout "${T:-590}" python benchmarks/learning.py --out /tmp/learning --minutes "${LEARN_MIN:-7.5}" "${resume[@]}" \
      --mem_fraction "${LEARN_MEM:-0.9}" --grace "${LEARN_GRACE:-1.5}" \

@@ -8,7 +8,8 @@ Every variant is a name of VARIANTS: train.py flags put after the shared ones (g
 so a variant's flag wins. The runs start together, each with ``--max_minutes``; on a GPU they
 share its memory in equal parts, on a CPU each takes a core of its own. Writes per variant
 OUT/<variant>.log (its train log) and OUT/<variant>/ (config.json, metrics.jsonl, curves.png and
-its latest checkpoint: ``--resume_from OUT`` continues every variant there), and OUT/summary.json (device, commands, per variant: BC check, success per
+its latest checkpoint: ``--resume_from OUT`` continues every variant there; ``--init_from RUN`` starts the
+others from RUN's checkpoint), and OUT/summary.json (device, commands, per variant: BC check, success per
 iteration, final and best success) and OUT/curves.png (all variants). The learning smoke test of
 docs/results.md is one such call (``--variants default`` on a few objects).
 """
@@ -64,6 +65,9 @@ def parse_args(argv=None) -> tuple[argparse.Namespace, list[str]]:
     p.add_argument("--resume_from", default=None,
                    help="an earlier OUT (or its unpacked learning.tar.gz): variants that have a checkpoint there "
                         "continue from it (a chunk of a longer run)")
+    p.add_argument("--init_from", default=None,
+                   help="a run directory (or RUN:ITER): variants not resumed start from its checkpoint instead of BC "
+                        "(train.py --init_from), e.g. a setting's A/B from a trained policy")
     args = p.parse_args(own)
     args.variant_list = [v for v in args.variants.split(",") if v]
     unknown = [v for v in args.variant_list if v not in VARIANTS]
@@ -110,7 +114,8 @@ def main(argv=None) -> dict:
         if resume:
             shutil.copytree(earlier, run)
         cmd = [sys.executable, str(ROOT / "train.py"), *shared, *VARIANTS[name], "--out", str(run),
-               "--max_minutes", str(args.minutes), *(["--resume"] if resume else [])]
+               "--max_minutes", str(args.minutes),
+               *(["--resume"] if resume else ["--init_from", args.init_from] if args.init_from else [])]
         commands[name] = cmd[1:]
         log = open(out / f"{name}.log", "w")
         env = _child_env(i, len(args.variant_list), args.mem_fraction)

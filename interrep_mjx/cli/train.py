@@ -133,6 +133,10 @@ def parse_args(argv=None) -> argparse.Namespace:
     p.add_argument("--process_id", type=int, default=0)
     p.add_argument("--out", default=None, help="run directory (default: runs/<task>_<feature>_<algo>)")
     p.add_argument("--resume", action="store_true", help="continue from the run directory's last checkpoint")
+    p.add_argument("--init_from", "--init-from", default=None, metavar="RUN[:ITER]",
+                   help="a new run that starts from another run's checkpoint (the latest, or ITER) instead of BC: "
+                        "its policy, value, normaliser, optimiser state and iteration count; the runs must agree "
+                        "on everything but the --set overrides (an A/B of a setting from a trained policy)")
     p.add_argument("--max_minutes", "--max-minutes", type=float, default=None,
                    help="stop (checkpointed) after the first chunk that ends past this wall time")
     add_debug_flag(p)
@@ -203,6 +207,14 @@ def parse_args(argv=None) -> argparse.Namespace:
             p.error(f"--{flag}: the {args.task} task has no MJX solver")
         args.physics[key] = value
     args.out = Path(args.out or f"runs/{args.task}_{args.feature}_{args.algo}")
+    args.init_run, args.init_iteration = None, None
+    if args.init_from:
+        run, sep, it = args.init_from.rpartition(":")
+        if not sep or not it.isdigit():
+            run, it = args.init_from, ""
+        if not (Path(run) / "config.json").is_file():
+            p.error(f"--init_from: {run} is not a run directory (no config.json)")
+        args.init_run, args.init_iteration = Path(run), int(it) if it else None
     return args
 
 
@@ -276,10 +288,11 @@ def _start(args, primary: bool, log) -> Started:
     config = run_config(args)
     check_config(config)
     resume = ck.latest_step(run_dir) is not None
-    if args.resume:
-        if not (run_dir / "config.json").is_file():
-            raise SystemExit(f"--resume: {run_dir} holds no run (no config.json); start it without --resume")
-        saved = ck.read_config(run_dir)
+    forked = args.init_run is not None and not resume  # a resumed fork continues from its own checkpoint
+    if args.resume and not (run_dir / "config.json").is_file():
+        raise SystemExit(f"--resume: {run_dir} holds no run (no config.json); start it without --resume")
+    if args.resume or forked:
+        saved = ck.read_config(run_dir if args.resume else args.init_run)
         for key in args.cpu_defaults:  # the run's own value of a flag not given
             value = saved.get(key, getattr(args, key))
             setattr(args, key, ",".join(value) if key == "object_names" and value is not None else value)
@@ -287,10 +300,16 @@ def _start(args, primary: bool, log) -> Started:
         config = run_config(args)
         overridden = any(getattr(args, flag) is not None for flag, _ in PHYSICS_FLAGS)
         config["physics"] = physics_for_resume(saved, config["physics"], overridden)
-        ck.check_resume(saved, config)
-        if not resume:
-            log(f"{run_dir} holds no checkpoint yet: starting from iteration 0")
-    elif resume:
+        if args.resume:
+            ck.check_resume(saved, config)
+            if "init_from" in saved:
+                config["init_from"] = saved["init_from"]
+        else:  # a fork may change the --set overrides only
+            ck.check_resume(saved, config, tuple(k for k in ck.RESUME_KEYS if k != "overrides"),
+                            verb=f"start from {args.init_run}")
+    if args.resume and not resume:
+        log(f"{run_dir} holds no checkpoint yet: starting from iteration 0")
+    elif resume and not args.resume:
         raise SystemExit(f"{run_dir} already holds a run; pass --resume to continue it or another --out")
     log(f"device: {jax.devices()[0].device_kind} x {jax.device_count()} in {jax.process_count()} process(es); "
         f"run dir {run_dir}")
@@ -310,13 +329,17 @@ def _start(args, primary: bool, log) -> Started:
                                                  record_encoder=primary)
     if config["algo"] == "dapg":
         log(f"NPG KL step {fns.npg_delta:g} (train.npg_delta; rl.train.npg_step_size)")
-    bc_epochs = 0 if resume or demos is None else args.bc_epochs  # a resume restores the BC'd policy
+    bc_epochs = 0 if resume or forked or demos is None else args.bc_epochs  # a resume restores the BC'd policy
     runners, bc_loss = init_runners(fns, observer, env, demos, aux, args.seed_list, bc_epochs, args.bc_lr, log,
                                     progress=True, weight_decay=args.bc_weight_decay, vis_noise=args.bc_vis_noise)
     start, rows = 0, []
     if resume:
         start, runners = ck.restore_state(run_dir, runners)
         log(f"resumed from iteration {start}")
+    elif forked:
+        start, runners = ck.restore_state(args.init_run, runners, args.init_iteration)
+        config["init_from"] = dict(run=str(args.init_run), iteration=start)
+        log(f"started from {args.init_run} at its iteration {start} (policy, value, normaliser, optimiser)")
     elif demos is not None and demos.starts is not None:  # iteration 0: the clone, closed loop
         rows = [{"iteration": 0, **bc_loss, **bc_check(fns, env, runners, demos, aux, args.num_envs,
                                                         jax.random.PRNGKey(args.seed_list[0] + 99), progress=True)}]

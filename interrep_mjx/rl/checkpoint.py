@@ -51,11 +51,12 @@ def read_config(run_dir: Path) -> dict:
         raise CheckpointMismatch(f"{path}: corrupt config ({e})") from e
 
 
-def check_resume(saved: dict, now: dict) -> None:
-    diff = [f"{k}: checkpoint {saved.get(k)!r} vs now {now.get(k)!r}" for k in RESUME_KEYS
+def check_resume(saved: dict, now: dict, keys: tuple[str, ...] = RESUME_KEYS, verb: str = "resume") -> None:
+    """CheckpointMismatch unless the configs ``saved`` (a run's) and ``now`` agree on ``keys``."""
+    diff = [f"{k}: checkpoint {saved.get(k)!r} vs now {now.get(k)!r}" for k in keys
             if json.dumps(saved.get(k), default=str) != json.dumps(now.get(k), default=str)]
     if diff:
-        raise CheckpointMismatch("cannot resume, the run was made with other settings: " + "; ".join(diff))
+        raise CheckpointMismatch(f"cannot {verb}, the run was made with other settings: " + "; ".join(diff))
 
 
 def weights_fingerprint(variables: Any) -> list[list[float]]:
