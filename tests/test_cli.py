@@ -151,7 +151,8 @@ def test_resume_reproduces_the_same_iterations(tmp_path, capsys):
 
 def test_a_run_started_from_another_continues_it_and_records_the_change(tmp_path, capsys):
     """--init_from: a new run from another's checkpoint; without a change it repeats that run's next
-    iteration exactly, with a --set override it records both; other settings are refused in one line."""
+    iteration exactly; with a --set override and other worlds it records both; other settings are refused
+    in one line."""
     base = ["--task", "point_reach", "--num_envs", "8", "--checkpoint_every", "1"]
     src, same, changed = tmp_path / "src", tmp_path / "same", tmp_path / "changed"
     train_cli.main(base + ["--iters", "3", "--out", str(src)])
@@ -159,16 +160,15 @@ def test_a_run_started_from_another_continues_it_and_records_the_change(tmp_path
     assert [json.loads(r)["iteration"] for r in (same / "metrics.jsonl").read_text().splitlines()] == [3]
     assert _returns(same) == _returns(src)[2:]
     assert json.loads((same / "config.json").read_text())["init_from"] == dict(run=str(src), iteration=2)
-    change = ["--set", "train.npg_delta=0.2"]
+    change = ["--set", "train.npg_delta=0.2", "--num_envs", "4"]
     assert train_cli.main(base + change + ["--iters", "4", "--out", str(changed), "--init_from", str(src)]) == 4
     saved = json.loads((changed / "config.json").read_text())
     assert saved["init_from"]["iteration"] == 3 and saved["overrides"] == {"train": {"npg_delta": 0.2}}
     assert train_cli.main(base + change + ["--iters", "5", "--out", str(changed), "--resume"]) == 5
     assert json.loads((changed / "config.json").read_text())["init_from"]["iteration"] == 3
     assert [json.loads(r)["iteration"] for r in (changed / "metrics.jsonl").read_text().splitlines()] == [4, 5]
-    with pytest.raises(SystemExit) as refused:
-        train_cli.main(["--task", "point_reach", "--num_envs", "4", "--iters", "3", "--out", str(tmp_path / "x"),
-                        "--init_from", str(src)])
+    with pytest.raises(SystemExit) as refused:  # other worlds are fine, other seeds are not
+        train_cli.main(base + ["--seeds", "0,1", "--iters", "3", "--out", str(tmp_path / "x"), "--init_from", str(src)])
     assert refused.value.code == 1 and f"cannot start from {src}" in capsys.readouterr().err
 
 

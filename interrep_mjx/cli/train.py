@@ -136,7 +136,8 @@ def parse_args(argv=None) -> argparse.Namespace:
     p.add_argument("--init_from", "--init-from", default=None, metavar="RUN[:ITER]",
                    help="a new run that starts from another run's checkpoint (the latest, or ITER) instead of BC: "
                         "its policy, value, normaliser, optimiser state and iteration count; the runs must agree "
-                        "on everything but the --set overrides (an A/B of a setting from a trained policy)")
+                        "on everything but the --set overrides and --num_envs (an A/B of a setting from a trained "
+                        "policy)")
     p.add_argument("--max_minutes", "--max-minutes", type=float, default=None,
                    help="stop (checkpointed) after the first chunk that ends past this wall time")
     add_debug_flag(p)
@@ -304,8 +305,8 @@ def _start(args, primary: bool, log) -> Started:
             ck.check_resume(saved, config)
             if "init_from" in saved:
                 config["init_from"] = saved["init_from"]
-        else:  # a fork may change the --set overrides only
-            ck.check_resume(saved, config, tuple(k for k in ck.RESUME_KEYS if k != "overrides"),
+        else:  # a fork may change the --set overrides and the worlds (the runner holds no per-world state)
+            ck.check_resume(saved, config, tuple(k for k in ck.RESUME_KEYS if k not in ("overrides", "num_envs")),
                             verb=f"start from {args.init_run}")
     if args.resume and not resume:
         log(f"{run_dir} holds no checkpoint yet: starting from iteration 0")
