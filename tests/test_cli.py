@@ -166,7 +166,11 @@ def test_a_run_started_from_another_continues_it_and_records_the_change(tmp_path
     assert saved["init_from"]["iteration"] == 3 and saved["overrides"] == {"train": {"npg_delta": 0.2}}
     assert train_cli.main(base + change + ["--iters", "5", "--out", str(changed), "--resume"]) == 5
     assert json.loads((changed / "config.json").read_text())["init_from"]["iteration"] == 3
-    assert [json.loads(r)["iteration"] for r in (changed / "metrics.jsonl").read_text().splitlines()] == [4, 5]
+    rows = [json.loads(r) for r in (changed / "metrics.jsonl").read_text().splitlines()]
+    steps = [json.loads(r)["env_steps"] for r in (src / "metrics.jsonl").read_text().splitlines()]
+    per_iter = (steps[1] - steps[0]) // 2  # half the worlds
+    assert [r["iteration"] for r in rows] == [4, 5]
+    assert [r["env_steps"] for r in rows] == [steps[2] + per_iter, steps[2] + 2 * per_iter]  # counted on from src
     with pytest.raises(SystemExit) as refused:  # other worlds are fine, other seeds are not
         train_cli.main(base + ["--seeds", "0,1", "--iters", "3", "--out", str(tmp_path / "x"), "--init_from", str(src)])
     assert refused.value.code == 1 and f"cannot start from {src}" in capsys.readouterr().err

@@ -275,6 +275,7 @@ class Started(NamedTuple):
     runners: Any  # (seeds, ...)
     aux: Any
     iteration: int  # the last one done (0: none)
+    env_steps: int  # the env steps taken by then (a fork: its source's)
 
 
 def _start(args, primary: bool, log) -> Started:
@@ -356,7 +357,9 @@ def _start(args, primary: bool, log) -> Started:
             ck.append_metrics(run_dir, rows)
     if bc_epochs:  # checkpoint 0: the clone (a resume starts from it, eval.py --iteration 0 evaluates it)
         ck.save_state(run_dir, 0, runners)
-    return Started(env, fns, runners, aux, start)
+    steps_per_iter = args.num_envs * env.horizon * len(args.seed_list)
+    return Started(env, fns, runners, aux, start,
+                   ck.env_steps_at(args.init_run if forked else run_dir, start, steps_per_iter))
 
 
 def _train_loop(args, started: Started, primary: bool, log, t_call: float) -> int:
@@ -369,7 +372,7 @@ def _train_loop(args, started: Started, primary: bool, log, t_call: float) -> in
 
     from interrep_mjx.rl import checkpoint as ck
 
-    run_dir, (env, fns, runners, aux, start) = args.out, started
+    run_dir, (env, fns, runners, aux, start, steps_start) = args.out, started
     chunk = min(args.checkpoint_every, args.iters)
 
     @jax.jit
@@ -398,7 +401,7 @@ def _train_loop(args, started: Started, primary: bool, log, t_call: float) -> in
         dt = time.time() - t0
         rows = []
         for j in range(n):
-            row = {"iteration": it + j + 1, "env_steps": steps_per_iter * (it + j + 1)}
+            row = {"iteration": it + j + 1, "env_steps": steps_start + steps_per_iter * (it + j + 1 - start)}
             for k, v in m.items():
                 row[k] = float(v[:, j].mean())
                 row[f"{k}_per_seed"] = v[:, j].tolist()

@@ -204,6 +204,13 @@ def completed_iterations(rows: list[dict]) -> int:
     return max((int(r["iteration"]) for r in rows), default=0)
 
 
+def env_steps_at(run_dir: Path, iteration: int, steps_per_iter: int) -> int:
+    """The env steps a run had taken by ``iteration``: its metrics row's, else steps_per_iter x iteration
+    (a run whose worlds changed on the way, e.g. one started from another's checkpoint, counts its own)."""
+    row = next((r for r in read_metrics(run_dir) if r["iteration"] == iteration and "env_steps" in r), None)
+    return int(row["env_steps"]) if row else steps_per_iter * iteration
+
+
 def truncate_metrics(run_dir: Path, last_iteration: int) -> None:
     """Drops metric lines after the checkpoint a resume restarts from."""
     rows = [r for r in read_metrics(run_dir) if r["iteration"] <= last_iteration]
