@@ -4,7 +4,8 @@
   python benchmarks/failures.py RUN --objects ../shared/objects/grab --episodes 8 --out failures_grab.json
 
 The episodes are eval.py's (same seed, same placements, the run's first seed's policy, its mean action); marginal
-episodes can still come out otherwise than in eval.py's table, whose program differs in floating-point order. Every episode gets the first outcome that fits:
+episodes can still come out otherwise than in eval.py's table, whose program differs in floating-point order.
+Every episode gets the first outcome that fits:
   success       the task's criterion (object within success_radius of its target for success_steps steps)
   no_grip       never two hand parts on the object at once
   not_lifted    gripped, but the object never rose 2 cm
@@ -13,8 +14,8 @@ episodes can still come out otherwise than in eval.py's table, whose program dif
   too_late      reached the target and is still there at the end, too few steps to count
   drifted       reached the target, still lifted at the end, but off it
 Per object: the count of each outcome, and the median of the episode's highest lift [m], its first step at the
-target and its steps at the target. Physics restarts are counted apart (a restarted episode keeps its outcome). Every failed episode is listed
-with its highest and final lift, its first step at the target and its steps there.
+target and its steps at the target. Physics restarts are counted apart (a restarted episode keeps its outcome).
+Every failed episode is listed with its highest and final lift, its first step at the target and its steps there.
 """
 
 from __future__ import annotations
@@ -28,10 +29,9 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from interrep_mjx.assets import parse_names
 from interrep_mjx.rl import checkpoint as ck
 from interrep_mjx.rl.rollout import collect
-from interrep_mjx.runs import load_run
+from interrep_mjx.runs import load_run, object_overrides
 
 OUTCOMES = ("success", "no_grip", "not_lifted", "missed", "dropped", "too_late", "drifted")
 LIFTED = 0.02  # [m]
@@ -73,8 +73,7 @@ def main(argv=None) -> dict:
         p.error("--episodes must be >= 1")
     if not ck.saved_steps(run):
         raise SystemExit(f"{run}: no checkpoint yet")
-    overrides = (dict(objects=args.objects, object_names=parse_names(args.object_names), protocol_objects=False)
-                 if args.objects else None)
+    overrides = object_overrides(args.objects, args.object_names)
     loaded = load_run(run, overrides, log=lambda m: print(f"[failures] {m}"), iteration=args.iteration)
     env, observer, fns, aux, config = loaded["env"], loaded["observer"], loaded["fns"], loaded["aux"], loaded["config"]
     if not hasattr(env, "bank"):

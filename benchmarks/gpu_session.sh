@@ -42,7 +42,8 @@
 #                worlds) on LEARN_DEMOS (default benchmarks/results/learning/demos.npz) and their objects;
 #                DIR/learning.tar.gz holds every run's log, config, metrics, curve and latest checkpoint, with
 #                summary.json and curves.png beside it. LEARN_RESUME=<an earlier learning.tar.gz> continues its
-#                runs (LEARN_INIT=<one of them>: the other VARIANTS start from its checkpoint); LEARN_MEM (0.9) is the GPU memory share of all runs together (less beside SYN_BG); LEARN_ITERS
+#                runs (LEARN_INIT=<one of them>: the other VARIANTS start from its checkpoint); LEARN_MEM (0.9) is
+#                the GPU memory share of all runs together (less beside SYN_BG); LEARN_ITERS
 #                caps every run's iterations (141 x 512 worlds x 200 steps = the paper's 14.4 M env steps); LEARN_EVAL=N
 #                then evaluates every run's latest checkpoint (eval.py --episodes N --name train, T_EVAL s)
 #   synthesis    batched grasp synthesis (python -m interrep_mjx.demos.synthesize) on SYN_OBJECTS (default: the

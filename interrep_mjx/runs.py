@@ -331,6 +331,13 @@ def bc_check(fns, env, runners, demos, aux, num_envs: int, key, progress: bool =
     return {"bc/success_demo_starts": float(success[:, :n].mean()), "bc/success_random": float(success[:, n:].mean())}
 
 
+def object_overrides(objects: str | None, object_names: str | None) -> dict | None:
+    """load_run's overrides that evaluate a run on other objects: a mesh folder (or 'embedded') and an
+    optional comma list of its names; None (the run's own objects) without a folder."""
+    from interrep_mjx.assets import parse_names
+    return dict(objects=objects, object_names=parse_names(object_names), protocol_objects=False) if objects else None
+
+
 def load_run(run_dir: str | Path, overrides: dict | None = None, log=lambda m: None,
              iteration: int | None = None) -> dict:
     """A trained run, rebuilt and restored: dict(config, env, observer, fns, runners (seeds, ...),

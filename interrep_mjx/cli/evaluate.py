@@ -14,7 +14,7 @@ import argparse
 import json
 from pathlib import Path
 
-from interrep_mjx.assets import EMBEDDED, parse_names
+from interrep_mjx.assets import EMBEDDED
 from interrep_mjx.cli.common import add_debug_flag, run_cli
 from interrep_mjx.platform import enable_compilation_cache
 
@@ -71,7 +71,7 @@ def _evaluate(argv: list[str]) -> dict:
     import numpy as np
 
     from interrep_mjx.rl import checkpoint as ck
-    from interrep_mjx.runs import load_run, uses_objects
+    from interrep_mjx.runs import load_run, object_overrides, uses_objects
 
     run = Path(args.run)
     saved = ck.read_config(run)
@@ -82,8 +82,7 @@ def _evaluate(argv: list[str]) -> dict:
         raise SystemExit(f"{run}: no checkpoint yet (it is saved at the end of the run's first chunk)")
     if args.iteration is not None and args.iteration not in steps:
         raise SystemExit(f"--iteration {args.iteration}: {run} holds checkpoints {steps}")
-    overrides = (dict(objects=args.objects, object_names=parse_names(args.object_names), protocol_objects=False)
-                 if args.objects else None)
+    overrides = object_overrides(args.objects, args.object_names)
     loaded = load_run(run, overrides, log=lambda m: print(f"[eval] {m}"), iteration=args.iteration)
     config, env, observer, fns = loaded["config"], loaded["env"], loaded["observer"], loaded["fns"]
     runners, aux, step = loaded["runners"], loaded["aux"], loaded["iteration"]
