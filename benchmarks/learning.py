@@ -34,8 +34,8 @@ VARIANTS = {
     "std_mid": ["--init_std", "0.03,0.1"],
     "restart_done": ["--set", "train.restart_as_truncation=false"],     # a physics restart ends the episode
     "pooled_demo": ["--set", "train.demo_term=pooled"],                 # demo weight lambda * max(A), one mean
-    "clip02": ["--set", "env.dist_clip=0.2"],
-    "overshoot": ["--set", "env.lift_overshoot=1.0"],                  # R_lift falls above the target height                           # the flat reach term of before
+    "clip02": ["--set", "env.dist_clip=0.2"],                           # the flat reach term of before
+    "overshoot": ["--set", "env.lift_overshoot=1.0"],                   # R_lift falls above the target height
     "value_short": ["--set", "train.vf_epochs=2", "--set", "train.vf_minibatch_size=12800"],  # 16 Adam steps
     "bc_paper": ["--bc_lr", "1e-5", "--bc_epochs", "200"],              # the paper's BC
     "delta_paper": ["--set", "train.npg_delta=0.05"],                   # mjrl's / the paper's NPG KL step
