@@ -29,6 +29,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from interrep_mjx.cli.common import add_object_flags, check_object_flags
 from interrep_mjx.rl import checkpoint as ck
 from interrep_mjx.rl.rollout import collect
 from interrep_mjx.runs import load_run, object_overrides
@@ -59,8 +60,7 @@ def outcomes(metrics: dict, success: np.ndarray) -> dict:
 def main(argv=None) -> dict:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("run", help="run directory written by train.py (a grasp task)")
-    p.add_argument("--objects", default=None, help="folder of meshes or 'embedded' (default: the run's objects)")
-    p.add_argument("--object-names", default=None, help="comma list: only these objects of --objects")
+    add_object_flags(p)
     p.add_argument("--episodes", type=int, default=16, help="episodes per object")
     p.add_argument("--seed", type=int, default=100, help="eval.py's --seed")
     p.add_argument("--iteration", type=int, default=None, help="that checkpoint (default: the latest)")
@@ -71,6 +71,7 @@ def main(argv=None) -> dict:
         p.error(f"{run}: not a run directory (no config.json)")
     if args.episodes < 1:
         p.error("--episodes must be >= 1")
+    check_object_flags(p, args)
     if not ck.saved_steps(run):
         raise SystemExit(f"{run}: no checkpoint yet")
     overrides = object_overrides(args.objects, args.object_names)

@@ -292,6 +292,8 @@ def test_synthesis_refuses_nonsense(argv, code, causes, tmp_path, capsys):
     (["{tmp}/none", "--out", "{tmp}/d.npz"], 1, ["no config.json"]),
     (["{tmp}/none", "--episodes", "0", "--out", "{tmp}/d.npz"], 2, ["--episodes must be >= 1"]),
     (["{tmp}/none", "--mix", "{tmp}/missing.npz", "--out", "{tmp}/d.npz"], 1, ["no such demo file"]),
+    (["{tmp}/none", "--object-names", "cup", "--out", "{tmp}/d.npz"], 2, ["--object-names: needs --objects"]),
+    (["{tmp}/none", "--objects", "{tmp}/no/meshes", "--out", "{tmp}/d.npz"], 2, ["--objects: no such folder"]),
 ])
 def test_policy_demos_refuse_nonsense(argv, code, causes, tmp_path, capsys):
     fails(expert.main, argv, code, *causes, capsys=capsys, folder=tmp_path)

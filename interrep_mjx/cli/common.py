@@ -63,6 +63,23 @@ def add_debug_flag(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--debug", action="store_true", help=f"show the traceback of an error (or {DEBUG_ENV}=1)")
 
 
+def add_object_flags(parser: argparse.ArgumentParser) -> None:
+    """--objects / --object-names: a run's rollouts on other objects than its own (``runs.object_overrides``)."""
+    parser.add_argument("--objects", default=None,
+                        help="folder of meshes, or 'embedded' (default: the run's objects)")
+    parser.add_argument("--object-names", default=None, help="comma list: only these objects of --objects")
+
+
+def check_object_flags(parser: argparse.ArgumentParser, args: argparse.Namespace) -> None:
+    """parser.error for an --objects folder that does not exist or --object-names without --objects."""
+    from interrep_mjx.assets import EMBEDDED
+    if args.objects and args.objects != EMBEDDED and not Path(args.objects).is_dir():
+        parser.error(f"--objects: no such folder: {args.objects}")
+    if args.object_names and not args.objects:
+        parser.error("--object-names: needs --objects (for the run's own objects, the folder it was trained on "
+                     f"or '{EMBEDDED}')")
+
+
 def check_ranges(parser: argparse.ArgumentParser, args: argparse.Namespace, at_least: dict[str, int],
                  positive: tuple[str, ...] = (), multiple_of: dict[str, int] | None = None) -> None:
     """parser.error (exit code 2) for a flag below its minimum (at_least), not > 0 (positive; NaN

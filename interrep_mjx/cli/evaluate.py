@@ -14,17 +14,14 @@ import argparse
 import json
 from pathlib import Path
 
-from interrep_mjx.assets import EMBEDDED
-from interrep_mjx.cli.common import add_debug_flag, run_cli
+from interrep_mjx.cli.common import add_debug_flag, add_object_flags, check_object_flags, run_cli
 from interrep_mjx.platform import enable_compilation_cache
 
 
 def parse_args(argv=None):
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("run", help="run directory written by train.py")
-    p.add_argument("--objects", default=None,
-                   help="folder of test meshes, or 'embedded' (default: the run's objects)")
-    p.add_argument("--object-names", default=None, help="comma list: only these objects of --objects")
+    add_object_flags(p)
     p.add_argument("--episodes", type=int, default=10)
     p.add_argument("--seed", type=int, default=100)
     p.add_argument("--iteration", type=int, default=None,
@@ -36,11 +33,7 @@ def parse_args(argv=None):
     args = p.parse_args(argv)
     if not (Path(args.run) / "config.json").is_file():
         p.error(f"{args.run}: not a run directory (no config.json)")
-    if args.objects and args.objects != EMBEDDED and not Path(args.objects).is_dir():
-        p.error(f"--objects: no such folder: {args.objects}")
-    if args.object_names and not args.objects:
-        p.error("--object-names: needs --objects (for the run's own objects, the folder it was trained on or "
-                f"'{EMBEDDED}')")
+    check_object_flags(p, args)
     if args.episodes < 1:
         p.error("--episodes must be >= 1")
     if args.gif and not Path(args.gif).resolve().parent.is_dir():

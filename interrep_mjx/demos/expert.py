@@ -7,6 +7,9 @@ policy reaches).
 
   python -m interrep_mjx.demos.expert RUN --out demos.npz [--episodes 32 --keep 16] [--noisy] [--mix other.npz ...]
 
+``--objects DIR [--object-names a,b]``: the expert's episodes on other objects than its own (e.g. a
+policy trained on the embedded objects, tried on GRAB's); only the objects it grasps get demos.
+
 ``--mix`` adds other demo sets (e.g. synthesised ones) to the file; each demo keeps its source.
 """
 
@@ -68,8 +71,8 @@ def main(argv=None) -> None:
 
 
 def _expert_main(argv: list[str]) -> None:
-    from interrep_mjx.cli.common import add_debug_flag, check_ranges
-    from interrep_mjx.runs import load_run
+    from interrep_mjx.cli.common import add_debug_flag, add_object_flags, check_object_flags, check_ranges
+    from interrep_mjx.runs import load_run, object_overrides
 
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("run", help="run directory written by train.py (a grasp task)")
@@ -80,12 +83,14 @@ def _expert_main(argv: list[str]) -> None:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--noisy", action="store_true", help="act under the policy's noise, label with its mean")
     p.add_argument("--mix", nargs="*", default=[], help="demo files to merge with the policy's demos")
+    add_object_flags(p)
     add_debug_flag(p)
     args = p.parse_args(argv)
     check_ranges(p, args, dict(episodes=1, keep=1, batch=1))
+    check_object_flags(p, args)
     log = lambda m: print(f"[expert] {m}", file=sys.stderr, flush=True)
     others = [load_demos(f) for f in args.mix]  # a bad file fails before the run is built
-    loaded = load_run(args.run, log=log)
+    loaded = load_run(args.run, object_overrides(args.objects, args.object_names), log=log)
     if not hasattr(loaded["env"], "bank"):
         p.error(f"{args.run}: a {loaded['config']['task']} run; policy demos need a grasp task")
     demos = policy_demos(loaded, args.episodes, args.keep, args.seed, args.batch, source=args.run,
