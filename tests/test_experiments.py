@@ -1,6 +1,7 @@
 """Table I driver: split, one tiny BC + DAPG run per method, held-out evaluation, table, resume."""
 
 import json
+import shutil
 
 import pytest
 import trimesh
@@ -9,7 +10,7 @@ import eval as eval_cli
 
 from interrep_mjx.assets.procedural import default_object_meshes
 from interrep_mjx.demos.dataset import load_demos, save_demos
-from interrep_mjx.rl.checkpoint import read_metrics, saved_steps
+from interrep_mjx.rl.checkpoint import completed_iterations, read_metrics, saved_steps
 from interrep_mjx.experiments import table1
 
 
@@ -22,7 +23,7 @@ def test_split_is_every_fourth_and_checked(tmp_path):
         table1.split_objects(tmp_path, ["nope"])
 
 
-@pytest.mark.timeout(1800)  # its runs compile cold in CI: over 20 min in a cold 2-core run of the whole suite
+@pytest.mark.timeout(2700)  # its runs compile cold in CI: over 25 min in a cold 2-core run of the whole suite
 def test_table1_runs_evaluates_and_resumes(tmp_path, demos, capsys):
     meshes = default_object_meshes()
     folder = tmp_path / "objects"
@@ -73,3 +74,30 @@ def test_table1_runs_evaluates_and_resumes(tmp_path, demos, capsys):
     calls = json.loads((tmp_path / "t1" / "calls.json").read_text())
     assert [c["complete"] for c in calls] == [True, True] and again["minutes_by_device"]["cpu"] >= calls[0]["minutes"]
     assert (tmp_path / "t1" / "proprio" / "metrics.jsonl").stat().st_mtime == mtime
+    # --teacher: the expert starts from a trained state run made on other objects (here t1's expert, on
+    # another folder) and trains on for --expert_iters more iterations before its episodes become the demos
+    teacher, folder2 = tmp_path / "t1" / "expert_state", tmp_path / "objects2"
+    shutil.copytree(folder, folder2)
+    swap = {str(folder): str(folder2), str(tmp_path / "t1"): str(tmp_path / "t2")}
+    args = table1.parse_args([swap.get(a, a) for a in argv] + ["--teacher", str(teacher)])
+    args.out.mkdir()
+    done = lambda run: completed_iterations(read_metrics(run))
+    made = table1.expert_demos(args, ["sphere_medium", "box_small"], demo_file, done, lambda: None)
+    expert = json.loads((tmp_path / "t2" / "expert_state" / "config.json").read_text())
+    assert expert["init_from"] == {"run": str(teacher), "iteration": 1} and expert["objects"] == str(folder2)
+    assert [r["iteration"] for r in read_metrics(tmp_path / "t2" / "expert_state")] == [2]
+    assert objects(load_demos(made)) == objects(demos)
+
+
+def test_a_teacher_must_be_a_state_run_with_that_checkpoint(tmp_path, capsys):
+    folder, run = tmp_path / "objects", tmp_path / "run"
+    folder.mkdir()
+    run.mkdir()
+    for feature, ref, iters, cause in (("proprio", run, "1", "not a state-feature run"),
+                                       ("state", run, "1", "holds no checkpoint"),
+                                       ("state", f"{run}:3", "0", "needs --expert_iters >= 1"),
+                                       ("state", tmp_path / "none", "1", "not a run directory")):
+        (run / "config.json").write_text(json.dumps(dict(feature=feature)))
+        with pytest.raises(SystemExit) as refused:
+            table1.parse_args(["--objects", str(folder), "--teacher", str(ref), "--expert_iters", iters])
+        assert refused.value.code == 2 and cause in capsys.readouterr().err

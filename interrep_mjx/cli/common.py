@@ -63,6 +63,17 @@ def add_debug_flag(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--debug", action="store_true", help=f"show the traceback of an error (or {DEBUG_ENV}=1)")
 
 
+def parse_run_ref(parser: argparse.ArgumentParser, flag: str, text: str) -> tuple[Path, int | None]:
+    """RUN[:ITER] of a flag: (run directory, checkpoint iteration or None: the latest); parser.error where
+    RUN holds no config.json."""
+    run, sep, it = text.rpartition(":")
+    if not sep or not it.isdigit():
+        run, it = text, ""
+    if not (Path(run) / "config.json").is_file():
+        parser.error(f"--{flag}: {run} is not a run directory (no config.json)")
+    return Path(run), int(it) if it else None
+
+
 def add_object_flags(parser: argparse.ArgumentParser) -> None:
     """--objects / --object-names: a run's rollouts on other objects than its own (``runs.object_overrides``)."""
     parser.add_argument("--objects", default=None,

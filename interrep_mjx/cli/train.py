@@ -22,7 +22,7 @@ from pathlib import Path
 from typing import Any, NamedTuple
 
 from interrep_mjx.assets import EMBEDDED, parse_names
-from interrep_mjx.cli.common import add_debug_flag, check_ranges, locked, run_cli, undo_on_failure
+from interrep_mjx.cli.common import add_debug_flag, check_ranges, locked, parse_run_ref, run_cli, undo_on_failure
 from interrep_mjx.platform import enable_compilation_cache, gpu_expected, init_distributed
 from interrep_mjx.progress import busy
 from interrep_mjx.features.registry import FEATURES
@@ -136,8 +136,8 @@ def parse_args(argv=None) -> argparse.Namespace:
     p.add_argument("--init_from", "--init-from", default=None, metavar="RUN[:ITER]",
                    help="a new run that starts from another run's checkpoint (the latest, or ITER) instead of BC: "
                         "its policy, value, normaliser, optimiser state and iteration count; the runs must agree "
-                        "on everything but the --set overrides and --num_envs (an A/B of a setting from a trained "
-                        "policy)")
+                        "on everything but the --set overrides, --num_envs and the objects (an A/B of a setting "
+                        "from a trained policy, or a policy fine-tuned on other objects)")
     p.add_argument("--max_minutes", "--max-minutes", type=float, default=None,
                    help="stop (checkpointed) after the first chunk that ends past this wall time")
     add_debug_flag(p)
@@ -210,12 +210,7 @@ def parse_args(argv=None) -> argparse.Namespace:
     args.out = Path(args.out or f"runs/{args.task}_{args.feature}_{args.algo}")
     args.init_run, args.init_iteration = None, None
     if args.init_from:
-        run, sep, it = args.init_from.rpartition(":")
-        if not sep or not it.isdigit():
-            run, it = args.init_from, ""
-        if not (Path(run) / "config.json").is_file():
-            p.error(f"--init_from: {run} is not a run directory (no config.json)")
-        args.init_run, args.init_iteration = Path(run), int(it) if it else None
+        args.init_run, args.init_iteration = parse_run_ref(p, "init_from", args.init_from)
     return args
 
 
@@ -306,8 +301,8 @@ def _start(args, primary: bool, log) -> Started:
             ck.check_resume(saved, config)
             if "init_from" in saved:
                 config["init_from"] = saved["init_from"]
-        else:  # a fork may change the --set overrides and the worlds (the runner holds no per-world state)
-            ck.check_resume(saved, config, tuple(k for k in ck.RESUME_KEYS if k not in ("overrides", "num_envs")),
+        else:  # a fork may change what the runner does not depend on: the overrides, the worlds, the objects
+            ck.check_resume(saved, config, tuple(k for k in ck.RESUME_KEYS if k not in ck.FORK_MAY_CHANGE),
                             verb=f"start from {args.init_run}")
     if args.resume and not resume:
         log(f"{run_dir} holds no checkpoint yet: starting from iteration 0")

@@ -4,6 +4,7 @@
   python -m interrep_mjx.experiments.table1 ... --max_minutes 9      # chunked: run again to go on
   python -m interrep_mjx.experiments.table1 ... --resnet50           # + the Fig. 4 ResNet-50 pair
   python -m interrep_mjx.experiments.table1 ... --expert_iters 40     # demos from a learned state expert
+  python -m interrep_mjx.experiments.table1 ... --teacher RUN --expert_iters 20   # ... fine-tuned from RUN
 
 Split: the meshes of --objects sorted by name, every fourth one (from the first) held out as the
 unseen test set (GRAB's 40 -> 30 train / 10 test), unless --test_names names them; the embedded
@@ -11,8 +12,11 @@ procedural set is the second unseen set (the analogue of the paper's 3DNet colum
 share one demo file: batched grasp synthesis on the training objects (DART noise); with --expert_iters N,
 a privileged ``state``-feature DAPG run of N iterations on those demos first (<out>/expert_state), whose
 successful episodes under its own noise (``demos.expert --noisy``, --expert_keep per object) replace them,
-except for the objects it never grasps (<out>/demos_expert.npz). Every stage is resumable: finished runs
-and evaluations are skipped, unfinished ones continue from their checkpoints.
+except for the objects it never grasps (<out>/demos_expert.npz). --teacher RUN[:ITER]: a trained state run on
+any objects (e.g. the embedded set's) that the expert starts from (``train.py --init_from``) for --expert_iters
+more iterations on the training objects, instead of from the clone of the synthesised demos.
+Every stage is resumable: finished runs and evaluations are skipped, unfinished ones continue from their
+checkpoints.
 Writes <out>/table1.{json,md} (mean and 95 % interval over seeds, the wall time of every call by device, from
 <out>/calls.json) and <out>/curves.png.
 """
@@ -69,6 +73,8 @@ def parse_args(argv=None) -> argparse.Namespace:
     p.add_argument("--demo_noise", default="0.01,0.05", help="ARM,HAND: the demos' DART noise std")
     p.add_argument("--expert_iters", type=int, default=0,
                    help="iterations of a state-feature expert whose demos join the synthesised ones (0: none)")
+    p.add_argument("--teacher", default=None, metavar="RUN[:ITER]",
+                   help="a trained state run (any objects) the expert starts from (needs --expert_iters)")
     p.add_argument("--expert_envs", type=int, default=512, help="the expert's worlds per iteration")
     p.add_argument("--expert_episodes", type=int, default=32, help="the expert's episodes per training object")
     p.add_argument("--expert_keep", type=int, default=8, help="the expert's demos kept per object")
@@ -90,6 +96,19 @@ def parse_args(argv=None) -> argparse.Namespace:
         p.error(f"--features: unknown {sorted(bad)}; choose from {','.join(FEATURES)}")
     if args.demos and not Path(args.demos).is_file():
         p.error(f"--demos: no such file: {args.demos}")
+    args.teacher_run, args.teacher_iteration = None, None
+    if args.teacher:
+        if args.expert_iters < 1:
+            p.error("--teacher: needs --expert_iters >= 1 (the teacher's own demos: python -m "
+                    "interrep_mjx.demos.expert TEACHER --objects ... --mix SYNTH, then --demos)")
+        from interrep_mjx.cli.common import parse_run_ref
+        from interrep_mjx.rl.checkpoint import saved_steps
+        run, it = parse_run_ref(p, "teacher", args.teacher)
+        if json.loads((run / "config.json").read_text()).get("feature") != "state":
+            p.error(f"--teacher: {run} is not a state-feature run")
+        if not saved_steps(run) or (it is not None and it not in saved_steps(run)):
+            p.error(f"--teacher: {run} holds no checkpoint{'' if it is None else f' {it}'}")
+        args.teacher_run, args.teacher_iteration = run, it
     args.out = Path(args.out)
     return args
 
@@ -189,6 +208,7 @@ def _run_table(args, t0: float) -> dict:
                            if (args.out / name / "metrics.jsonl").is_file()}, args.out / "curves.png")
     seeds = [int(s) for s in parse_names(args.seeds)]
     result = dict(split=dict(train=train_names, test=test_names), demos=str(demos), expert_iters=args.expert_iters,
+                  teacher=args.teacher,
                   seeds=seeds, iters=args.iters,
                   num_envs=args.num_envs, episodes=args.episodes, complete=len(table) == len(method_list(args)),
                   methods={n: {s: dict(mean=e["mean"], ci95=e["ci95"]) for s, e in t.items()} for n, t in table.items()},
@@ -209,21 +229,26 @@ def train_run(args, run: Path, train_names: list[str], demos: Path, left, iters:
 
 
 def expert_demos(args, train_names: list[str], demos: Path, done, left) -> Path | None:
-    """The demo file with the state expert's demos (training it first, resumably); None: out of time."""
+    """The demo file with the state expert's demos (training it first, resumably, from BC on ``demos`` or
+    from --teacher's checkpoint); None: out of time."""
     import numpy as np
 
     from interrep_mjx.demos.dataset import load_demos, merge_demos, save_demos
     from interrep_mjx.demos.expert import policy_demos
+    from interrep_mjx.rl.checkpoint import saved_steps
     from interrep_mjx.runs import load_run
 
     run, out = args.out / "expert_state", args.out / "demos_expert.npz"
     if left() is not None and left() <= 0:
         print("[table1] out of time before expert_state; run the same command again to continue")
         return None
-    if done(run) < args.expert_iters:
-        train_run(args, run, train_names, demos, left, args.expert_iters, args.expert_envs, ["--feature", "state"])
-    if done(run) < args.expert_iters:
-        print(f"[table1] expert_state: {done(run)}/{args.expert_iters} iterations; run again to continue")
+    teacher = args.teacher_run
+    start = 0 if teacher is None else args.teacher_iteration or saved_steps(teacher)[-1]
+    iters, fork = start + args.expert_iters, [] if teacher is None else ["--init_from", f"{teacher}:{start}"]
+    if done(run) < iters:
+        train_run(args, run, train_names, demos, left, iters, args.expert_envs, ["--feature", "state", *fork])
+    if done(run) < iters:
+        print(f"[table1] expert_state: {done(run)}/{iters} iterations; run again to continue")
         return None
     learned = policy_demos(load_run(run), args.expert_episodes, args.expert_keep, source=str(run), noisy=True)
     synth = load_demos(demos)

@@ -28,6 +28,9 @@ import numpy as np
 # settings that change array shapes or the meaning of a run: a resume must match them
 RESUME_KEYS = ("task", "hand", "algo", "feature", "encoder", "encoder_kind", "image_size", "num_envs", "seeds",
                "horizon", "objects", "object_names", "no_demos", "physics", "overrides")
+# what a run started from another's checkpoint (train.py --init_from) may change: no network input or
+# parameter depends on them (the features see an object, never its identity)
+FORK_MAY_CHANGE = ("overrides", "num_envs", "objects", "object_names")
 
 
 class CheckpointMismatch(ValueError):
