@@ -56,6 +56,8 @@
 #                benchmarks/results/table1): demos.npz (made in the first chunk by batched synthesis where absent:
 #                e.g. the 30 training objects' file of the synthesis job), demos_expert.npz (with --expert_iters)
 #                and run.tar.gz (split, every method's config, metrics, evaluations and latest checkpoint). The
+#                T1_TEACHER=<a learning.tar.gz>:<its run> (in every chunk): the state expert starts from that run's
+#                checkpoint (table1 --teacher; with --expert_iters in T1_FLAGS). The
 #                encoder is pretrained again in every chunk with the same seed and T1_MAE_STEPS steps (2500) under
 #                deterministic GPU ops, so that every chunk gets the same weights (each run's encoder.json refuses
 #                others); ENCODER=random skips it. DIR/run.tar.gz and DIR/table1.log go back into T1_DIR with
@@ -218,9 +220,14 @@ table1)
   tracked=" "; for f in demos.npz demos_expert.npz; do
     [ -f "$tdir/$f" ] && cp "$tdir/$f" "$work/$f" && tracked+="$f "
   done
+  teacher=()
+  if [ -n "${T1_TEACHER:-}" ]; then  # the same path in every chunk: the expert's config names it
+    rm -rf /tmp/t1_teacher && mkdir -p /tmp/t1_teacher && tar xzf "${T1_TEACHER%:*}" -C /tmp/t1_teacher
+    teacher=(--teacher "/tmp/t1_teacher/${T1_TEACHER##*:}")
+  fi
   INTERREP_MJX_JAX_CACHE=$PWD/.gpu_live/jax timeout "${T:-360}" python -m interrep_mjx.experiments.table1 \
      --objects "${T1_OBJECTS:-.grab}" --encoder "$enc" --out "$work" --max_minutes "${T1_MIN:-5}" \
-     ${T1_FLAGS:-} 2>&1 | quiet | tee "$OUT/table1.log"
+     "${teacher[@]}" ${T1_FLAGS:-} 2>&1 | quiet | tee "$OUT/table1.log"
   # every method's directory less its older checkpoints (a resume reads the latest); demo files once, when new
   keep=(); for f in "$work"/*; do
     name=${f#"$work"/}
