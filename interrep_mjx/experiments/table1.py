@@ -102,13 +102,14 @@ def parse_args(argv=None) -> argparse.Namespace:
             p.error("--teacher: needs --expert_iters >= 1 (the teacher's own demos: python -m "
                     "interrep_mjx.demos.expert TEACHER --objects ... --mix SYNTH, then --demos)")
         from interrep_mjx.cli.common import parse_run_ref
-        from interrep_mjx.rl.checkpoint import saved_steps
+        from interrep_mjx.rl.checkpoint import read_config, saved_steps
         run, it = parse_run_ref(p, "teacher", args.teacher)
-        if json.loads((run / "config.json").read_text()).get("feature") != "state":
+        if read_config(run).get("feature") != "state":
             p.error(f"--teacher: {run} is not a state-feature run")
-        if not saved_steps(run) or (it is not None and it not in saved_steps(run)):
+        steps = saved_steps(run)
+        if not steps or (it is not None and it not in steps):
             p.error(f"--teacher: {run} holds no checkpoint{'' if it is None else f' {it}'}")
-        args.teacher_run, args.teacher_iteration = run, it
+        args.teacher_run, args.teacher_iteration = run, steps[-1] if it is None else it  # ITER, else the latest
     args.out = Path(args.out)
     return args
 
@@ -235,7 +236,6 @@ def expert_demos(args, train_names: list[str], demos: Path, done, left) -> Path 
 
     from interrep_mjx.demos.dataset import load_demos, merge_demos, save_demos
     from interrep_mjx.demos.expert import policy_demos
-    from interrep_mjx.rl.checkpoint import saved_steps
     from interrep_mjx.runs import load_run
 
     run, out = args.out / "expert_state", args.out / "demos_expert.npz"
@@ -243,7 +243,7 @@ def expert_demos(args, train_names: list[str], demos: Path, done, left) -> Path 
         print("[table1] out of time before expert_state; run the same command again to continue")
         return None
     teacher = args.teacher_run
-    start = 0 if teacher is None else args.teacher_iteration or saved_steps(teacher)[-1]
+    start = 0 if teacher is None else args.teacher_iteration
     iters, fork = start + args.expert_iters, [] if teacher is None else ["--init_from", f"{teacher}:{start}"]
     if done(run) < iters:
         train_run(args, run, train_names, demos, left, iters, args.expert_envs, ["--feature", "state", *fork])
