@@ -10,7 +10,7 @@ import eval as eval_cli
 
 from interrep_mjx.assets.procedural import default_object_meshes
 from interrep_mjx.demos.dataset import load_demos, save_demos
-from interrep_mjx.rl.checkpoint import completed_iterations, read_metrics, saved_steps
+from interrep_mjx.rl.checkpoint import read_metrics, saved_steps
 from interrep_mjx.experiments import table1
 
 
@@ -81,8 +81,7 @@ def test_table1_runs_evaluates_and_resumes(tmp_path, demos, capsys):
     swap = {str(folder): str(folder2), str(tmp_path / "t1"): str(tmp_path / "t2")}
     args = table1.parse_args([swap.get(a, a) for a in argv] + ["--teacher", str(teacher)])
     args.out.mkdir()
-    done = lambda run: completed_iterations(read_metrics(run))
-    made = table1.expert_demos(args, ["sphere_medium", "box_small"], demo_file, done, lambda: None)
+    made = table1.expert_demos(args, ["sphere_medium", "box_small"], demo_file, lambda: None)
     expert = json.loads((tmp_path / "t2" / "expert_state" / "config.json").read_text())
     assert expert["init_from"] == {"run": str(teacher), "iteration": 1} and expert["objects"] == str(folder2)
     assert [r["iteration"] for r in read_metrics(tmp_path / "t2" / "expert_state")] == [2]

@@ -160,8 +160,7 @@ def _run_table(args, t0: float) -> dict:
     stages got as far as the table)."""
     left = lambda: None if args.max_minutes is None else args.max_minutes - (time.time() - t0) / 60
     from interrep_mjx.cli import evaluate
-    from interrep_mjx.rl.checkpoint import completed_iterations, plot_curves, read_metrics
-    done = lambda run: completed_iterations(read_metrics(run))  # iterations finished
+    from interrep_mjx.rl.checkpoint import plot_curves, read_metrics
 
     train_names, test_names = split_objects(args.objects, parse_names(args.test_names))
     args.out.mkdir(parents=True, exist_ok=True)
@@ -179,7 +178,7 @@ def _run_table(args, t0: float) -> dict:
                              str(args.demo_rounds), "--keep", str(args.demo_keep), "--eval", str(args.demo_eval),
                              "--noise", args.demo_noise])
         if args.expert_iters > 0:
-            demos = expert_demos(args, train_names, demos, done, left)
+            demos = expert_demos(args, train_names, demos, left)
             if demos is None:
                 return dict(complete=False, stage="expert_state")
     evals = [("grab_test", str(args.objects), test_names)] + ([] if args.no_second_set else [("procedural", EMBEDDED, None)])
@@ -189,12 +188,12 @@ def _run_table(args, t0: float) -> dict:
         if left() is not None and left() <= 0:
             print(f"[table1] out of time before {name}; run the same command again to continue")
             break
-        if done(run) < args.iters:
+        if iterations_done(run) < args.iters:
             train_run(args, run, train_names, demos, left, args.iters, args.num_envs,
                       ["--feature", feature, "--encoder-kind", kind, "--encoder", args.encoder, "--seeds", args.seeds,
                        "--image_size", str(args.image_size)] + [f for kv in args.set for f in ("--set", kv)])
-        if done(run) < args.iters:
-            print(f"[table1] {name}: {done(run)}/{args.iters} iterations; run again to continue")
+        if iterations_done(run) < args.iters:
+            print(f"[table1] {name}: {iterations_done(run)}/{args.iters} iterations; run again to continue")
             break
         table[name] = {}
         for set_name, folder, names in evals:
@@ -229,7 +228,13 @@ def train_run(args, run: Path, train_names: list[str], demos: Path, left, iters:
     train.main(flags + (["--resume"] if (run / "config.json").is_file() else []))
 
 
-def expert_demos(args, train_names: list[str], demos: Path, done, left) -> Path | None:
+def iterations_done(run: Path) -> int:
+    """Training iterations the run in ``run`` has finished (0: none, or no run there)."""
+    from interrep_mjx.rl.checkpoint import completed_iterations, read_metrics
+    return completed_iterations(read_metrics(run))
+
+
+def expert_demos(args, train_names: list[str], demos: Path, left) -> Path | None:
     """The demo file with the state expert's demos (training it first, resumably, from BC on ``demos`` or
     from --teacher's checkpoint); None: out of time."""
     import numpy as np
@@ -245,10 +250,10 @@ def expert_demos(args, train_names: list[str], demos: Path, done, left) -> Path 
     teacher = args.teacher_run
     start = 0 if teacher is None else args.teacher_iteration
     iters, fork = start + args.expert_iters, [] if teacher is None else ["--init_from", f"{teacher}:{start}"]
-    if done(run) < iters:
+    if iterations_done(run) < iters:
         train_run(args, run, train_names, demos, left, iters, args.expert_envs, ["--feature", "state", *fork])
-    if done(run) < iters:
-        print(f"[table1] expert_state: {done(run)}/{iters} iterations; run again to continue")
+    if iterations_done(run) < iters:
+        print(f"[table1] expert_state: {iterations_done(run)}/{iters} iterations; run again to continue")
         return None
     learned = policy_demos(load_run(run), args.expert_episodes, args.expert_keep, source=str(run), noisy=True)
     synth = load_demos(demos)
