@@ -50,9 +50,10 @@ def demo_inputs(env, observer: Observer, demos: DemoSet, aux, key: jax.Array, ba
     pro = jnp.asarray(demos.f_pro.reshape(d * t, -1))
     act = jnp.asarray(demos.action.reshape(d * t, -1))
     starts = demo_starts(env, demos) if hasattr(env, "placement") else None
-    if observer.privileged:
-        obs = jax.jit(jax.vmap(env.episode_observations))(jnp.asarray(demos.qpos), jnp.asarray(demos.object_id))
-        return Demos(pro, obs["state"][..., observer.pro_dim:].reshape(d * t, -1), act, starts)
+    if observer.privileged:  # a few demos at a time: all at once holds every world's kinematics (GBs)
+        state = jax.jit(lambda q, o: jax.lax.map(lambda a: env.episode_observations(*a)["state"], (q, o),
+                                                 batch_size=16))(jnp.asarray(demos.qpos), jnp.asarray(demos.object_id))
+        return Demos(pro, state[..., observer.pro_dim:].reshape(d * t, -1), act, starts)
     if observer.visual is None or observer.vis_dim == 0:
         return Demos(pro, jnp.zeros((d * t, 0)), act, starts)
     ticks = np.arange(0, t, every)
