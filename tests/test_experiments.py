@@ -74,6 +74,9 @@ def test_table1_runs_evaluates_and_resumes(tmp_path, demos, capsys):
     calls = json.loads((tmp_path / "t1" / "calls.json").read_text())
     assert [c["complete"] for c in calls] == [True, True] and again["minutes_by_device"]["cpu"] >= calls[0]["minutes"]
     assert (tmp_path / "t1" / "proprio" / "metrics.jsonl").stat().st_mtime == mtime
+    # --expert_only stops once the expert's demos are there: no method is touched
+    assert table1.main(argv + ["--expert_only"]) == dict(complete=False, stage="expert_only")
+    assert (tmp_path / "t1" / "proprio" / "metrics.jsonl").stat().st_mtime == mtime
     # --teacher: the expert starts from a trained state run made on other objects (here t1's expert, on
     # another folder) and trains on for --expert_iters more iterations before its episodes become the demos
     teacher, folder2 = tmp_path / "t1" / "expert_state", tmp_path / "objects2"
@@ -88,7 +91,7 @@ def test_table1_runs_evaluates_and_resumes(tmp_path, demos, capsys):
     assert objects(load_demos(made)) == objects(demos)
 
 
-def test_a_teacher_must_be_a_state_run_with_that_checkpoint(tmp_path, capsys):
+def test_a_teacher_must_be_a_state_run_with_that_checkpoint_and_expert_only_an_expert(tmp_path, capsys):
     folder, run = tmp_path / "objects", tmp_path / "run"
     folder.mkdir()
     run.mkdir()
@@ -100,3 +103,6 @@ def test_a_teacher_must_be_a_state_run_with_that_checkpoint(tmp_path, capsys):
         with pytest.raises(SystemExit) as refused:
             table1.parse_args(["--objects", str(folder), "--teacher", str(ref), "--expert_iters", iters])
         assert refused.value.code == 2 and cause in capsys.readouterr().err
+    with pytest.raises(SystemExit) as refused:
+        table1.parse_args(["--objects", str(folder), "--expert_only"])
+    assert refused.value.code == 2 and "--expert_only: needs --expert_iters >= 1" in capsys.readouterr().err

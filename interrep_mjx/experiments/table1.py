@@ -14,7 +14,8 @@ a privileged ``state``-feature DAPG run of N iterations on those demos first (<o
 successful episodes under its own noise (``demos.expert --noisy``, --expert_keep per object) replace them,
 except for the objects it never grasps (<out>/demos_expert.npz). --teacher RUN[:ITER]: a trained state run on
 any objects (e.g. the embedded set's) that the expert starts from (``train.py --init_from``) for --expert_iters
-more iterations on the training objects, instead of from the clone of the synthesised demos.
+more iterations on the training objects, instead of from the clone of the synthesised demos. --expert_only:
+stop once <out>/demos_expert.npz is there (a chunk that needs no encoder).
 Every stage is resumable: finished runs and evaluations are skipped, unfinished ones continue from their
 checkpoints.
 Writes <out>/table1.{json,md} (mean and 95 % interval over seeds, the wall time of every call by device, from
@@ -78,6 +79,8 @@ def parse_args(argv=None) -> argparse.Namespace:
     p.add_argument("--expert_envs", type=int, default=512, help="the expert's worlds per iteration")
     p.add_argument("--expert_episodes", type=int, default=32, help="the expert's episodes per training object")
     p.add_argument("--expert_keep", type=int, default=8, help="the expert's demos kept per object")
+    p.add_argument("--expert_only", action="store_true",
+                   help="stop after the expert's demos, before any method (needs --expert_iters)")
     p.add_argument("--set", action="append", default=[], metavar="env.KEY=VALUE|train.KEY=VALUE",
                    help="train.py's --set for every method's run, not the expert's (repeatable), e.g. "
                         "--set train.npg_delta=0.05, the KL step for few worlds (docs/design-choices.md)")
@@ -96,6 +99,8 @@ def parse_args(argv=None) -> argparse.Namespace:
         p.error(f"--features: unknown {sorted(bad)}; choose from {','.join(FEATURES)}")
     if args.demos and not Path(args.demos).is_file():
         p.error(f"--demos: no such file: {args.demos}")
+    if args.expert_only and args.expert_iters < 1:
+        p.error("--expert_only: needs --expert_iters >= 1")
     args.teacher_run, args.teacher_iteration = None, None
     if args.teacher:
         if args.expert_iters < 1:
@@ -181,6 +186,9 @@ def _run_table(args, t0: float) -> dict:
             demos = expert_demos(args, train_names, demos, left)
             if demos is None:
                 return dict(complete=False, stage="expert_state")
+    if args.expert_only:
+        print(f"[table1] --expert_only: the expert's demos are in {demos}; run without it for the methods")
+        return dict(complete=False, stage="expert_only")
     evals = [("grab_test", str(args.objects), test_names)] + ([] if args.no_second_set else [("procedural", EMBEDDED, None)])
     table = {}
     for name, feature, kind in method_list(args):
