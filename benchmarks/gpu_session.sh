@@ -58,9 +58,9 @@
 #                and run.tar.gz (split, every method's config, metrics, evaluations and latest checkpoint). The
 #                T1_TEACHER=<a learning.tar.gz>:<its run> (in every chunk): the state expert starts from that run's
 #                checkpoint (table1 --teacher; with --expert_iters in T1_FLAGS). The
-#                encoder is pretrained again in every chunk with the same seed and T1_MAE_STEPS steps (2500) under
-#                deterministic GPU ops, so that every chunk gets the same weights (each run's encoder.json refuses
-#                others); ENCODER=random skips it (e.g. a first chunk with --expert_only in T1_FLAGS: the
+#                encoder is pretrained again in every chunk on a new machine (a warm one reuses .gpu_live/mae) with
+#                the same seed and T1_MAE_STEPS steps (2500) under deterministic GPU ops, so that every chunk gets the
+#                same weights (each run's encoder.json refuses others); ENCODER=random skips it (e.g. a first chunk with --expert_only in T1_FLAGS: the
 #                expert's demos alone). DIR/run.tar.gz and DIR/table1.log go back into T1_DIR with
 #                `python benchmarks/protocol_chunk.py DIR --table1`
 #   worlds       the pipeline's rate by worlds per iteration: train.py for ITERS (default 3) iterations at each of
@@ -212,9 +212,16 @@ table1)
   echo "table1: continuing from $(progress "$work") iterations over all methods"
   enc=${ENCODER:-mae}
   if [ "$enc" = mae ]; then
-    XLA_FLAGS="--xla_gpu_deterministic_ops=true" timeout "${T_MAE:-240}" python -m interrep_mjx.vision.pretrain --bf16 \
-       --batch 256 --steps "${T1_MAE_STEPS:-2500}" --seed 0 --out /tmp/mae 2>&1 | quiet | tee "$OUT/pretrain.log"
-    enc=/tmp/mae
+    # a warm machine keeps .gpu_live: the weights of its last chunk (same seed, all steps done) are the same ones
+    mae_steps=${T1_MAE_STEPS:-2500}; curve=.gpu_live/mae_loss_curve.json
+    if [ -f "$curve" ] && python -c "import json,sys; sys.exit(json.load(open('$curve'))['steps'] != $mae_steps)"; then
+      echo "table1: the encoder pretrained by this machine's last chunk (.gpu_live/mae, $mae_steps steps)"
+    else
+      rm -f "$curve"
+      XLA_FLAGS="--xla_gpu_deterministic_ops=true" timeout "${T_MAE:-240}" python -m interrep_mjx.vision.pretrain \
+         --bf16 --batch 256 --steps "$mae_steps" --seed 0 --out .gpu_live/mae 2>&1 | quiet | tee "$OUT/pretrain.log"
+    fi
+    enc=.gpu_live/mae
   fi
   # the demos sit where table1 makes them (<out>/demos.npz, demos_expert.npz), so that every chunk's runs name the
   # same file; a tracked one is not packed again
