@@ -55,7 +55,8 @@
 #                (e.g. "--iters 60 --features interrep,proprio"). The state lives in T1_DIR (default
 #                benchmarks/results/table1): demos.npz (made in the first chunk by batched synthesis where absent:
 #                e.g. the 30 training objects' file of the synthesis job), demos_expert.npz (with --expert_iters)
-#                and run.tar.gz (split, every method's config, metrics, evaluations and latest checkpoint). The
+#                and run.tar.gz (split, every method's config, metrics, evaluations and latest checkpoint; none for
+#                a run finished and evaluated, nor for the expert once its demos are made). The
 #                T1_TEACHER=<a learning.tar.gz>:<its run> (in every chunk): the state expert starts from that run's
 #                checkpoint (table1 --teacher; with --expert_iters in T1_FLAGS). The
 #                encoder is pretrained again in every chunk on a new machine (a warm one reuses .gpu_live/mae) with
@@ -236,12 +237,14 @@ table1)
   INTERREP_MJX_JAX_CACHE=$PWD/.gpu_live/jax timeout "${T:-360}" python -m interrep_mjx.experiments.table1 \
      --objects "${T1_OBJECTS:-.grab}" --encoder "$enc" --out "$work" --max_minutes "${T1_MIN:-5}" \
      "${teacher[@]}" ${T1_FLAGS:-} 2>&1 | quiet | tee "$OUT/table1.log"
-  # every method's directory less its older checkpoints (a resume reads the latest); demo files once, when new
+  # every method's directory less its older checkpoints (a resume reads the latest) and, once a run is finished
+  # and evaluated (or the expert's demos are made), less all of them; demo files once, when new
+  finished=" $(python -c "from interrep_mjx.experiments.table1 import finished_runs; print(*finished_runs('$work'))") "
   keep=(); for f in "$work"/*; do
     name=${f#"$work"/}
     [[ "$tracked" == *" $name "* ]] && continue
     if [ -d "$f/checkpoints" ]; then
-      latest=$(ls "$f/checkpoints" | grep -E '^[0-9]+$' | sort -n | tail -n 1)
+      latest=; [[ "$finished" == *" $name "* ]] || latest=$(ls "$f/checkpoints" | grep -E '^[0-9]+$' | sort -n | tail -n 1)
       keep+=($(cd "$work" && ls -d "$name"/* | grep -v "^$name/checkpoints$") ${latest:+"$name/checkpoints/$latest"})
     else
       keep+=("$name")

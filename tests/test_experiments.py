@@ -67,6 +67,8 @@ def test_table1_runs_evaluates_and_resumes(tmp_path, demos, capsys):
     assert result["calls"] == 1 and list(result["minutes_by_device"]) == ["cpu"]
     assert result["minutes_by_device"]["cpu"] > 0 and "Wall time of the 1 call(s) so far: " in md
     assert (tmp_path / "t1" / "curves.png").is_file()
+    # a chunked table carries no checkpoint of a finished run: the evaluated method and the expert are finished
+    assert table1.finished_runs(tmp_path / "t1") == ["proprio", "expert_state"]
     # a second call finds everything done and rebuilds the same table without training again
     mtime = (tmp_path / "t1" / "proprio" / "metrics.jsonl").stat().st_mtime
     again = table1.main(argv)
@@ -84,6 +86,7 @@ def test_table1_runs_evaluates_and_resumes(tmp_path, demos, capsys):
     swap = {str(folder): str(folder2), str(tmp_path / "t1"): str(tmp_path / "t2")}
     args = table1.parse_args([swap.get(a, a) for a in argv] + ["--teacher", str(teacher)])
     args.out.mkdir()
+    assert table1.finished_runs(args.out) == []  # no table, no expert's demos yet
     made = table1.expert_demos(args, ["sphere_medium", "box_small"], demo_file, lambda: None)
     expert = json.loads((tmp_path / "t2" / "expert_state" / "config.json").read_text())
     assert expert["init_from"] == {"run": str(teacher), "iteration": 1} and expert["objects"] == str(folder2)

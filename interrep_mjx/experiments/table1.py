@@ -242,6 +242,16 @@ def iterations_done(run: Path) -> int:
     return completed_iterations(read_metrics(run))
 
 
+def finished_runs(out: str | Path) -> list[str]:
+    """The run directories of <out> that no later call reads a checkpoint of: the methods in <out>/table1.json
+    (trained and evaluated), and expert_state once <out>/demos_expert.npz holds its demos. A chunked table
+    carries only the others' checkpoints."""
+    out = Path(out)
+    table = out / "table1.json"
+    names = list(json.loads(table.read_text()).get("methods", {})) if table.is_file() else []
+    return names + (["expert_state"] if (out / "demos_expert.npz").is_file() else [])
+
+
 def expert_demos(args, train_names: list[str], demos: Path, left) -> Path | None:
     """The demo file with the state expert's demos (training it first, resumably, from BC on ``demos`` or
     from --teacher's checkpoint); None: out of time."""
