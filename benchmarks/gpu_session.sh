@@ -61,8 +61,9 @@
 #                checkpoint (table1 --teacher; with --expert_iters in T1_FLAGS). The
 #                encoder is pretrained again in every chunk on a new machine (a warm one reuses .gpu_live/mae) with
 #                the same seed and T1_MAE_STEPS steps (2500) under deterministic GPU ops, so that every chunk gets the
-#                same weights (each run's encoder.json refuses others); ENCODER=random skips it (e.g. a first chunk with --expert_only in T1_FLAGS: the
-#                expert's demos alone). DIR/run.tar.gz and DIR/table1.log go back into T1_DIR with
+#                same weights (each run's encoder.json refuses others); ENCODER=random skips it (e.g. a first chunk
+#                with --expert_only in T1_FLAGS: the expert's demos alone; or --features proprio, which reads no
+#                encoder, until it has finished). DIR/run.tar.gz and DIR/table1.log go back into T1_DIR with
 #                `python benchmarks/protocol_chunk.py DIR --table1`
 #   worlds       the pipeline's rate by worlds per iteration: train.py for ITERS (default 3) iterations at each of
 #                WORLDS (default "1024 512") on the protocol's demos; per size DIR/train_<N>w.log, metrics_<N>w.jsonl,
