@@ -23,8 +23,8 @@
 #                match the trace's kernel names) as DIR/hlo.tar.gz
 #   physics      solver settings (SETTINGS), object-set size, held-grasp rates
 #   mae          MAE pretraining of the ViT-S/16 for MAE_MIN minutes (default 3.5): loss curve, log
-#   determinism  two MAE pretrainings of DET_STEPS (300) steps side by side with deterministic GPU ops (and the recorded
-#                autotuning of benchmarks/autotune/ where there is one): equal weights?
+#   determinism  two MAE pretrainings of DET_STEPS (300) steps side by side with deterministic GPU ops (and the XLA
+#                flags DET_FLAGS, e.g. --xla_gpu_autotune_level=0): equal weights?
 #                (DET_EXPECT: an earlier mae_determinism_*.json to compare with, e.g. from another machine)
 #   train        MAE pretraining, then DAPG + InterRep with those weights for TRAIN_MIN minutes (pretraining compiles
 #                for ~1 min: keep T_MAE above 60 x MAE_MIN + 50, or nothing is saved); DEMOS: the demo file
@@ -47,7 +47,7 @@
 #                the GPU memory share of all runs together (less beside SYN_BG); LEARN_ITERS
 #                caps every run's iterations (141 x 512 worlds x 200 steps = the paper's 14.4 M env steps); LEARN_EVAL=N
 #                then evaluates every run's latest checkpoint (eval.py --episodes N --name train, T_EVAL s);
-#                LEARN_MAE=1: every run's encoder is the MAE ViT that table1 pretrains (MAE_STEPS, the same weights)
+#                LEARN_MAE=1: every run's encoder is the MAE ViT of table1 (fixed_mae: MAE_WEIGHTS)
 #   synthesis    batched grasp synthesis (python -m interrep_mjx.demos.synthesize) on SYN_OBJECTS (default: the
 #                embedded set; SYN_NAMES: only these), SYN_CANDIDATES (64) per object x SYN_ROUNDS (4), DART noise
 #                SYN_NOISE (0.01,0.05); DIR/synthesis.npz, synthesis.synthesis.json, synthesis.log. SYN_BG=1 runs it
@@ -61,11 +61,10 @@
 #                a run finished and evaluated, nor for the expert once its demos are made). The
 #                T1_TEACHER=<a learning.tar.gz>:<its run> (in every chunk): the state expert starts from that run's
 #                checkpoint (table1 --teacher; with --expert_iters in T1_FLAGS). The
-#                encoder is pretrained again in every chunk on a new machine (a warm one reuses .gpu_live/mae) with
-#                the same seed and MAE_STEPS steps (2500) under deterministic GPU ops and the GPU kind's recorded
-#                autotuning (fixed_mae), so that every chunk on that kind gets the same weights (each run's
-#                encoder.json refuses others; a run with no RL iteration yet starts again from BC); a kind with no
-#                record writes one to DIR, to be committed to benchmarks/autotune/. ENCODER=random skips it (a chunk
+#                encoder is MAE_WEIGHTS (default weights/vit_s16_mae_int8.npz, int8 MAE ViT-S/16 weights at 224 px),
+#                the same in every chunk; where it is missing the chunk pretrains it (fixed_mae) and returns it to
+#                DIR for committing (each run's encoder.json refuses other weights; a run with no RL iteration yet
+#                starts again from BC with them). ENCODER=random skips it (a chunk
 #                with --expert_only in T1_FLAGS: the expert's demos alone; or --features proprio, which reads no
 #                encoder, until it has finished). DIR/run.tar.gz and DIR/table1.log go back into T1_DIR with
 #                `python benchmarks/protocol_chunk.py DIR --table1`
@@ -130,24 +129,21 @@ ab() {  # ab FLAGS_A FLAGS_B SETTING_A SETTING_B: the 256-world pipeline and its
        --no-baselines --setting "$st" --out "$OUT/$v") 2>&1 | quiet | tee "$OUT/$v/throughput.log"
   done
 }
-mae_xla_flags() {  # deterministic GPU ops, with this GPU kind's autotuning as recorded in benchmarks/autotune/ where
-  # it is there (XLA's autotuner picks kernels by timing, so two compilations can round differently), else recorded
-  # now into DIR (commit it there: later machines of the kind load it)
-  local tuned=benchmarks/autotune/mae_$slug.txt
-  if [ -f "$tuned" ]; then echo "--xla_gpu_deterministic_ops=true --xla_gpu_load_autotune_results_from=$PWD/$tuned"
-  else echo "--xla_gpu_deterministic_ops=true --xla_gpu_dump_autotune_results_to=$OUT/mae_$slug.txt"; fi
-}
-fixed_mae() {  # the MAE weights of chunked runs, .gpu_live/mae: the same on every machine of a kind (seed 0,
-  # MAE_STEPS steps, mae_xla_flags); a warm machine keeps .gpu_live and reuses those of its last call
-  local steps=${MAE_STEPS:-2500} curve=.gpu_live/mae_loss_curve.json
-  if [ -f "$curve" ] && python -c "import json,sys; sys.exit(json.load(open('$curve'))['steps'] != $steps)"; then
-    echo "the encoder pretrained by this machine's last call (.gpu_live/mae, $steps steps)"
-  else
-    rm -f "$curve"
-    XLA_FLAGS="$(mae_xla_flags)" timeout "${T_MAE:-300}" python -m interrep_mjx.vision.pretrain --bf16 --batch 256 \
-       --steps "$steps" --seed 0 --out .gpu_live/mae 2>&1 | quiet | tee "$OUT/pretrain.log"
+MAE_WEIGHTS=${MAE_WEIGHTS:-weights/vit_s16_mae_int8.npz}
+fixed_mae() {  # the MAE encoder of chunked runs (table1, LEARN_MAE=1): the file MAE_WEIGHTS, the same on every
+  # machine (each run's config names its path). Where it is missing: the copy an earlier call made on this machine
+  # (.gpu_live/mae_int8.npz), else pretrained now (seed 0, MAE_STEPS steps) and also written to DIR in 15 MB parts,
+  # mae_int8.npz.part_NN (`cat` them into MAE_WEIGHTS and commit it with pretrain.log and mae_loss_curve.json)
+  [ -f "$MAE_WEIGHTS" ] && { echo "encoder: $MAE_WEIGHTS"; return; }
+  local made=.gpu_live/mae_int8.npz
+  if [ ! -f "$made" ]; then
+    mkdir -p .gpu_live
+    timeout "${T_MAE:-300}" python -m interrep_mjx.vision.pretrain --bf16 --batch 256 --steps "${MAE_STEPS:-2500}" \
+       --seed 0 --out /tmp/mae_full --compact "$made" 2>&1 | quiet | tee "$OUT/pretrain.log"
+    cp /tmp/mae_full_loss_curve.json "$OUT/mae_loss_curve.json" 2>/dev/null
+    [ -f "$made" ] && split -b 15M -d "$made" "$OUT/mae_int8.npz.part_"
   fi
-  cp "$curve" "$OUT/" 2>/dev/null
+  mkdir -p "$(dirname "$MAE_WEIGHTS")" && cp "$made" "$MAE_WEIGHTS" && echo "encoder: $MAE_WEIGHTS (pretrained here)"
 }
 
 adroit_train() {  # adroit_train ENCODER ITERS MINUTES TIMEOUT [more train.py flags]: DAPG + InterRep, 256 worlds
@@ -181,8 +177,7 @@ physics)
      --out "$OUT") 2>&1 | quiet | tee "$OUT/physics.log" ;;
 mae) mae ;;
 determinism)
-  XLA_FLAGS="$(mae_xla_flags | sed 's/ --xla_gpu_dump[^ ]*//')" \
-  timeout "${T:-300}" python benchmarks/mae_determinism.py --steps "${DET_STEPS:-300}" --out "$OUT" \
+  XLA_FLAGS="${DET_FLAGS:-}" timeout "${T:-300}" python benchmarks/mae_determinism.py --steps "${DET_STEPS:-300}" --out "$OUT" \
      ${DET_EXPECT:+--expect "$DET_EXPECT"} 2>&1 | quiet | tee "$OUT/determinism.log" ;;
 train)
   mae
@@ -237,7 +232,7 @@ table1)
   fi
   echo "table1: continuing from $(progress "$work") iterations over all methods"
   enc=${ENCODER:-mae}
-  if [ "$enc" = mae ]; then fixed_mae; enc=.gpu_live/mae; fi
+  if [ "$enc" = mae ]; then fixed_mae; enc=$MAE_WEIGHTS; fi
   # the demos sit where table1 makes them (<out>/demos.npz, demos_expert.npz), so that every chunk's runs name the
   # same file; a tracked one is not packed again
   tracked=" "; for f in demos.npz demos_expert.npz; do
@@ -275,7 +270,7 @@ learning)
     # LEARN_INIT=<a variant of it>: the variants without a checkpoint there start from that one's (an A/B from it)
     [ -n "${LEARN_INIT:-}" ] && resume+=(--init_from "/tmp/learn_prev/$LEARN_INIT")
   fi
-  encoder=(); if [ -n "${LEARN_MAE:-}" ]; then fixed_mae; encoder=(--encoder .gpu_live/mae); fi
+  encoder=(); if [ -n "${LEARN_MAE:-}" ]; then fixed_mae; encoder=(--encoder "$MAE_WEIGHTS"); fi
   timeout "${T:-590}" python benchmarks/learning.py --out /tmp/learning --minutes "${LEARN_MIN:-7.5}" "${resume[@]}" \
      --mem_fraction "${LEARN_MEM:-0.9}" --grace "${LEARN_GRACE:-1.5}" \
      --variants "${VARIANTS:-default,std1}" -- ${LEARN_FLAGS:---feature state --num_envs 256 --checkpoint_every 2} \

@@ -92,7 +92,7 @@ def test_bad_settings(flags, code, causes, tmp_path, capsys):
 
 
 @pytest.mark.parametrize("flags,causes", [
-    (["--encoder", "{tmp}/notes.txt"], ["--encoder", "expected a PyTorch .pth/.pt file or an orbax checkpoint folder"]),
+    (["--encoder", "{tmp}/notes.txt"], ["--encoder", "expected a PyTorch .pth/.pt file, a compact .npz"]),
     (["--demos", "{tmp}/notes.txt", "--no-demos"], ["--demos: this run uses no demos (--no-demos)"]),
     (["--demos", "{tmp}/notes.txt", "--algo", "ppo"], ["--demos: this run uses no demos (--algo ppo)"]),
     (["--out", "{tmp}/notes.txt"], ["--out", "a file, not a run directory"]),

@@ -162,3 +162,37 @@ def test_resnet50_loader_matches_pytorch(tmp_path):
     got = np.asarray(jax.jit(enc.__call__)(jnp.asarray(x)))
     assert got.shape == (2, 1 + 2 * 2, 2048)
     np.testing.assert_allclose(got, want, atol=1e-4 * np.abs(want).max(), rtol=1e-3)
+
+
+def test_compact_weights_round_trip(tmp_path):
+    """The int8 .npz keeps every kernel to half a channel step, the rest exactly, and the tokens close."""
+    from interrep_mjx.vision import save_compact
+    src = make_encoder("vit_s16", weights=None, image_size=64, seed=3)
+    path = tmp_path / "w.npz"
+    save_compact(path, src.variables)
+    float_bytes = sum(x.size * 4 for x in jax.tree.leaves(src.variables))
+    assert path.stat().st_size < 0.3 * float_bytes
+    back = make_encoder("vit_s16", weights=path, image_size=64)
+    assert back.source == str(path)
+    quantized = 0
+    for a, b in zip(jax.tree.leaves(src.variables), jax.tree.leaves(back.variables)):
+        a, b = np.asarray(a), np.asarray(b)
+        assert a.shape == b.shape and b.dtype == np.float32
+        if a.size >= 65536:
+            step = np.abs(a.reshape(-1, a.shape[-1])).max(axis=0) / 127
+            assert np.all(np.abs(a - b) <= step / 2 + 1e-7) and not np.array_equal(a, b)
+            quantized += 1
+        else:
+            np.testing.assert_array_equal(a, b)
+    assert quantized == 1 + 4 * 12  # the patch embedding and every block's qkv, proj, fc1, fc2
+    x = jnp.asarray(_images(2, size=64))
+    want = np.asarray(src(x))
+    rms_error = lambda got: np.sqrt(((np.asarray(got, np.float32) - want) ** 2).mean() / (want ** 2).mean())
+    bf16 = make_encoder("vit_s16", weights=None, image_size=64, seed=3, dtype=jnp.bfloat16)
+    # the weights' rounding moves the tokens about as much as the bf16 compute of the GPU path (~1 %)
+    assert 0 < rms_error(back(x)) < 2 * rms_error(bf16(x)) < 0.05
+    with pytest.raises(CheckpointError, match="pos_embed: shape"):
+        make_encoder("vit_s16", weights=path, image_size=32)  # another image size: other position embeddings
+    (tmp_path / "bad.npz").write_bytes(b"not an npz")
+    with pytest.raises(CheckpointError, match="not a readable compact"):
+        make_encoder("vit_s16", weights=tmp_path / "bad.npz", image_size=64)

@@ -89,7 +89,7 @@ def parse_args(argv=None) -> argparse.Namespace:
                                        "demos"))
     p.add_argument("--no-demos", action="store_true", help="DAPG from scratch (Eq. 10): no BC, no demo term")
     p.add_argument("--encoder", default="default",
-                   help="encoder weights: orbax dir, .pth, 'default' (project weights) or 'random'")
+                   help="encoder weights: orbax dir, compact .npz, .pth, 'default' (project weights) or 'random'")
     p.add_argument("--encoder-kind", default="vit_s16", choices=["vit_s16", "resnet50"])
     p.add_argument("--iters", type=int, default=None, help=_platform_help("RL iterations", "iters"))
     p.add_argument("--num_envs", "--num-envs", type=int, default=None,
@@ -170,8 +170,9 @@ def parse_args(argv=None) -> argparse.Namespace:
     encoder = Path(args.encoder)
     if args.encoder not in ("default", "random") and not encoder.exists():
         p.error(f"--encoder: no such checkpoint: {args.encoder}")
-    if encoder.is_file() and encoder.suffix not in (".pth", ".pt"):
-        p.error(f"--encoder {args.encoder}: expected a PyTorch .pth/.pt file or an orbax checkpoint folder")
+    if encoder.is_file() and encoder.suffix not in (".pth", ".pt", ".npz"):
+        p.error(f"--encoder {args.encoder}: expected a PyTorch .pth/.pt file, a compact .npz or an orbax "
+                "checkpoint folder")
     if args.out and Path(args.out).exists() and not Path(args.out).is_dir():
         p.error(f"--out {args.out}: a file, not a run directory")
     try:

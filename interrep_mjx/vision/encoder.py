@@ -1,7 +1,8 @@
 """Frozen image encoders behind one interface: images (B, H, W, 3) in [0, 1] -> tokens (B, T, C).
 
 Weights: a path to an orbax checkpoint written by ``vision.pretrain`` (or by
-``save_encoder``), a PyTorch ``.pth`` (timm/MVP ViT or torchvision ResNet-50),
+``save_encoder``), a compact ``.npz`` (``save_compact``: int8 per output channel, a quarter of
+the size, the same on every machine), a PyTorch ``.pth`` (timm/MVP ViT or torchvision ResNet-50),
 "default" (the project's own MAE weights if present, else random init with a
 loud warning), or None (random init).
 """
@@ -63,6 +64,62 @@ def save_encoder(path: str | Path, variables: Any) -> None:
     ckpt.wait_until_finished()
 
 
+QUANTIZE_MIN_SIZE = 65536  # leaves at least this large (kernels) are stored as int8; the rest as float32
+
+
+def _leaf_name(path) -> str:
+    return "/".join(str(getattr(k, "key", getattr(k, "idx", k))) for k in path)
+
+
+def save_compact(path: str | Path, variables: Any) -> None:
+    """Writes encoder variables as one ``.npz``: every leaf of at least QUANTIZE_MIN_SIZE entries as
+    int8 with one float32 scale per output channel (its last axis; max |w| / 127), the rest as float32.
+    A ViT-S/16 takes 22 MB (88 MB in float32); the error per weight is at most half its channel's scale."""
+    import numpy as np
+    arrays = {}
+    for key, leaf in jax.tree_util.tree_flatten_with_path(variables)[0]:
+        w = np.asarray(leaf, np.float32)
+        name = _leaf_name(key)
+        if w.size >= QUANTIZE_MIN_SIZE and w.ndim >= 2:
+            scale = np.abs(w.reshape(-1, w.shape[-1])).max(axis=0) / 127.0
+            scale = np.where(scale > 0, scale, 1.0).astype(np.float32)
+            arrays[f"q:{name}"] = np.clip(np.round(w / scale), -127, 127).astype(np.int8)
+            arrays[f"s:{name}"] = scale
+        else:
+            arrays[f"f:{name}"] = w
+    path = Path(path)
+    tmp = path.with_name(path.name + ".tmp.npz")
+    np.savez_compressed(tmp, **arrays)
+    os.replace(tmp, path)
+
+
+def _restore_compact(path: Path, like: Any) -> Any:
+    """The variables of ``save_compact``'s file, dequantized to float32 in the structure of ``like``."""
+    import numpy as np
+    try:
+        z = dict(np.load(path))
+    except Exception as e:
+        raise CheckpointError(f"{path}: not a readable compact encoder file ({type(e).__name__}: {e})") from e
+    leaves, errors = [], []
+    flat, treedef = jax.tree_util.tree_flatten_with_path(like)
+    for key, ref in flat:
+        name = _leaf_name(key)
+        if f"q:{name}" in z:
+            w = z[f"q:{name}"].astype(np.float32) * z[f"s:{name}"]
+        elif f"f:{name}" in z:
+            w = z[f"f:{name}"]
+        else:
+            errors.append(f"missing {name}")
+            continue
+        if w.shape != np.shape(ref):
+            errors.append(f"{name}: shape {w.shape} != expected {np.shape(ref)}")
+        leaves.append(w)
+    if errors:
+        raise CheckpointError(f"{path}: cannot restore encoder weights (" + "; ".join(errors[:6])
+                              + (f" (+{len(errors) - 6} more)" if len(errors) > 6 else "") + ")")
+    return jax.tree_util.tree_unflatten(treedef, leaves)
+
+
 def _restore(path: Path, like: Any) -> Any:
     import gc
 
@@ -101,6 +158,8 @@ def make_encoder(kind: str = "vit_s16", weights: str | Path | None = "default", 
                 variables, report = resnet50_from_torch(variables, sd)
             if report.unexpected:
                 print(f"interrep_mjx: {path}: {report}", file=sys.stderr)
+        elif path.suffix == ".npz" and path.is_file():
+            variables = _restore_compact(path, variables)
         elif path.exists():
             variables = _restore(path, variables)
         else:

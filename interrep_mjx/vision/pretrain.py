@@ -156,7 +156,7 @@ def main(argv=None) -> None:
 
 def _pretrain_main(argv: list[str]) -> None:
     from interrep_mjx.cli.common import add_debug_flag, check_ranges
-    from interrep_mjx.vision.encoder import default_weights_path, save_encoder
+    from interrep_mjx.vision.encoder import default_weights_path, save_compact, save_encoder
 
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--steps", type=int, default=2000)
@@ -166,6 +166,7 @@ def _pretrain_main(argv: list[str]) -> None:
     p.add_argument("--images", default=None, help="optional folder of extra training images")
     p.add_argument("--out", default=str(default_weights_path()))
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--compact", default=None, help="also write the weights as a compact int8 .npz (save_compact)")
     p.add_argument("--tiny", action="store_true", help="depth-2, width-64 ViT (tests, smoke runs)")
     p.add_argument("--bf16", action="store_true", help="bf16 encoder compute (fp32 parameters; GPU)")
     p.add_argument("--max_minutes", type=float, default=None, help="stop early (weights are still saved)")
@@ -186,6 +187,9 @@ def _pretrain_main(argv: list[str]) -> None:
                                  max_seconds=None if args.max_minutes is None else 60 * args.max_minutes)
     out = Path(args.out)
     save_encoder(out, variables)
+    if args.compact:
+        save_compact(args.compact, variables)
+        print(f"wrote compact int8 encoder weights to {args.compact}", file=sys.stderr)
     curve = dict(steps=len(losses), batch=args.batch, bf16=args.bf16, lr=args.lr, device=jax.devices()[0].device_kind,
                  tiny=args.tiny, loss=losses.tolist())
     out.with_name(out.name + "_loss_curve.json").write_text(json.dumps(curve))
