@@ -251,3 +251,31 @@ def test_a_run_refuses_other_encoder_weights_before_it_builds_the_env(tmp_path):
     with pytest.raises(CheckpointMismatch, match="not those the run was trained with"):
         build(dict(config, encoder=str(weights)), run, log=lines.append)
     assert not any(line.startswith("env ") for line in lines)
+
+
+def test_a_call_stopped_in_the_clones_check_keeps_the_clone_and_its_resume_checks_it(tmp_path, demos, monkeypatch):
+    """Checkpoint 0 and the BC losses are saved before the closed-loop check of the clone; a resume from
+    iteration 0 whose row 0 lacks that check runs it (once) and keeps the losses."""
+    from interrep_mjx.demos.dataset import save_demos
+    from interrep_mjx.rl.checkpoint import read_metrics, saved_steps
+    run = tmp_path / "run"
+    flags = ["--hand", "adroit", "--feature", "proprio", "--num_envs", "2", "--horizon", "10", "--bc_epochs", "2",
+             "--demos", str(save_demos(tmp_path / "demos.npz", demos)), "--object-names", "sphere_medium,box_small",
+             "--iters", "1", "--max_minutes", "1e-9", "--out", str(run)]  # out of time: no RL iteration
+
+    def killed(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(train_module, "bc_check", killed)
+    with pytest.raises(SystemExit) as stopped:  # Ctrl-C during the check
+        train_cli.main(flags)
+    assert stopped.value.code == 130 and saved_steps(run) == [0]
+    (row,) = read_metrics(run)
+    assert row["iteration"] == 0 and row["bc/loss_last"] < row["bc/loss_first"] and "bc/success_random" not in row
+    checks = []
+    check = {"bc/success_demo_starts": 0.5, "bc/success_random": 0.25}
+    monkeypatch.setattr(train_module, "bc_check", lambda *args, **kwargs: checks.append(args[4]) or check)
+    train_cli.main(flags + ["--resume"])
+    assert len(checks) == 1 and read_metrics(run) == [{**row, **check}]
+    train_cli.main(flags + ["--resume"])  # checked: not again
+    assert len(checks) == 1 and read_metrics(run) == [{**row, **check}]

@@ -260,6 +260,8 @@ def _train(argv: list[str]) -> int:
     with locked(args.out) if primary else contextlib.nullcontext():
         with undo_on_failure(args.out) if primary else contextlib.nullcontext():
             started = _start(args, primary, log)
+        if started.unchecked_clone is not None:  # outside the undo: a call stopped here keeps the clone
+            _check_clone(args, started, primary, log)
         return _train_loop(args, started, primary, log, t_call)
 
 
@@ -272,6 +274,8 @@ class Started(NamedTuple):
     aux: Any
     iteration: int  # the last one done (0: none)
     env_steps: int  # the env steps taken by then (a fork: its source's)
+    demos: Any
+    unchecked_clone: dict | None  # metrics row 0 of a clone not yet checked closed loop, else None
 
 
 def _start(args, primary: bool, log) -> Started:
@@ -330,7 +334,7 @@ def _start(args, primary: bool, log) -> Started:
     bc_epochs = 0 if resume or forked or demos is None else args.bc_epochs  # a resume restores the BC'd policy
     runners, bc_loss = init_runners(fns, observer, env, demos, aux, args.seed_list, bc_epochs, args.bc_lr, log,
                                     progress=True, weight_decay=args.bc_weight_decay, vis_noise=args.bc_vis_noise)
-    start, rows = 0, []
+    start = 0
     if resume:
         start, runners = ck.restore_state(run_dir, runners)
         log(f"resumed from iteration {start}")
@@ -338,24 +342,40 @@ def _start(args, primary: bool, log) -> Started:
         start, runners = ck.restore_state(args.init_run, runners, args.init_iteration)
         config["init_from"] = dict(run=str(args.init_run), iteration=start)
         log(f"started from {args.init_run} at its iteration {start} (policy, value, normaliser, optimiser)")
-    elif demos is not None and demos.starts is not None:  # iteration 0: the clone, closed loop
-        rows = [{"iteration": 0, **bc_loss, **bc_check(fns, env, runners, demos, aux, args.num_envs,
-                                                        jax.random.PRNGKey(args.seed_list[0] + 99), progress=True)}]
-        log(f"BC clone, deterministic: success {100 * rows[0]['bc/success_demo_starts']:.1f}% from the demo "
-            f"starts, {100 * rows[0]['bc/success_random']:.1f}% at random placements")
+    # iteration 0: the clone, closed loop; a call stopped during that check left checkpoint 0 and row 0 without it
+    row0 = next((r for r in ck.read_metrics(run_dir) if r["iteration"] == 0), {}) if resume else {}
+    check_clone = (not forked and demos is not None and demos.starts is not None and start == 0
+                   and "bc/success_demo_starts" not in row0)
+    row0 = {"iteration": 0, **row0, **bc_loss}
     if primary:
         ck.write_config(run_dir, config)
         if resume:
             ck.truncate_metrics(run_dir, start)
         else:  # the metrics of an earlier start that made no checkpoint
             (run_dir / "metrics.jsonl").unlink(missing_ok=True)
-        if rows:
-            ck.append_metrics(run_dir, rows)
+            if bc_loss:
+                ck.append_metrics(run_dir, [row0])
     if bc_epochs:  # checkpoint 0: the clone (a resume starts from it, eval.py --iteration 0 evaluates it)
         ck.save_state(run_dir, 0, runners)
     steps_per_iter = args.num_envs * env.horizon * len(args.seed_list)
     return Started(env, fns, runners, aux, start,
-                   ck.env_steps_at(args.init_run if forked else run_dir, start, steps_per_iter))
+                   ck.env_steps_at(args.init_run if forked else run_dir, start, steps_per_iter), demos,
+                   row0 if check_clone else None)
+
+
+def _check_clone(args, started: Started, primary: bool, log) -> None:
+    """Iteration 0: the clone's closed-loop, deterministic success (bc_check), added to metrics row 0."""
+    import jax
+
+    from interrep_mjx.rl import checkpoint as ck
+    row0 = {**started.unchecked_clone, **bc_check(started.fns, started.env, started.runners, started.demos,
+                                                   started.aux, args.num_envs,
+                                                   jax.random.PRNGKey(args.seed_list[0] + 99), progress=True)}
+    log(f"BC clone, deterministic: success {100 * row0['bc/success_demo_starts']:.1f}% from the demo "
+        f"starts, {100 * row0['bc/success_random']:.1f}% at random placements")
+    if primary:
+        ck.truncate_metrics(args.out, -1)
+        ck.append_metrics(args.out, [row0])
 
 
 def _train_loop(args, started: Started, primary: bool, log, t_call: float) -> int:
@@ -368,7 +388,7 @@ def _train_loop(args, started: Started, primary: bool, log, t_call: float) -> in
 
     from interrep_mjx.rl import checkpoint as ck
 
-    run_dir, (env, fns, runners, aux, start, steps_start) = args.out, started
+    run_dir, (env, fns, runners, aux, start, steps_start) = args.out, started[:6]
     chunk = min(args.checkpoint_every, args.iters)
 
     @jax.jit
