@@ -23,6 +23,7 @@
 #                match the trace's kernel names) as DIR/hlo.tar.gz
 #   physics      solver settings (SETTINGS), object-set size, held-grasp rates
 #   mae          MAE pretraining of the ViT-S/16 for MAE_MIN minutes (default 3.5): loss curve, log
+#   weights      the MAE weights of the chunked runs alone (fixed_mae: MAE_WEIGHTS, pretrained where missing)
 #   determinism  two MAE pretrainings of DET_STEPS (300) steps side by side with deterministic GPU ops (and the XLA
 #                flags DET_FLAGS, e.g. --xla_gpu_autotune_level=0): equal weights?
 #                (DET_EXPECT: an earlier mae_determinism_*.json to compare with, e.g. from another machine)
@@ -72,7 +73,7 @@
 #                WORLDS (default "1024 512") on the protocol's demos; per size DIR/train_<N>w.log, metrics_<N>w.jsonl,
 #                config_<N>w.json. Iteration 1 compiles; the rest are the steady rate
 set -u
-jobs="throughput flags solver encoder profile hlo physics mae determinism train compare protocol table1 worlds learning synthesis"
+jobs="throughput flags solver encoder profile hlo physics mae weights determinism train compare protocol table1 worlds learning synthesis"
 usage="usage: gpu_session.sh [--out DIR] JOB... (JOB: $jobs)"
 case "${1:-}" in
   --out) [ $# -ge 2 ] || { echo "$usage"; exit 2; }; OUT=$2; shift 2 ;;
@@ -176,6 +177,7 @@ physics)
      --settings "${SETTINGS:-stock_newton20_ls50,newton1_ls4,cg4_ls8}" --grasp-settings default,newton1_ls4 \
      --out "$OUT") 2>&1 | quiet | tee "$OUT/physics.log" ;;
 mae) mae ;;
+weights) fixed_mae ;;
 determinism)
   XLA_FLAGS="${DET_FLAGS:-}" timeout "${T:-300}" python benchmarks/mae_determinism.py --steps "${DET_STEPS:-300}" --out "$OUT" \
      ${DET_EXPECT:+--expect "$DET_EXPECT"} 2>&1 | quiet | tee "$OUT/determinism.log" ;;
