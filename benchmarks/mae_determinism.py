@@ -24,7 +24,7 @@ import _common
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-DETERMINISTIC = "--xla_gpu_deterministic_ops=true"  # added to XLA_FLAGS (gpu_session.sh: + the recorded autotuning)
+DETERMINISTIC = "--xla_gpu_deterministic_ops=true"  # added to XLA_FLAGS (gpu_session.sh: + DET_FLAGS)
 
 
 def pretrain_cmd(steps: int, batch: int, seed: int, out: Path) -> list[str]:

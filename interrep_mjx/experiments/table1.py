@@ -272,7 +272,7 @@ def train_run(args, run: Path, train_names: list[str], demos: Path, left, iters:
 
 def restart_if_other_encoder(run: Path, encoder: str) -> None:
     """Removes a run that has no RL iteration yet (at most its BC clone, iteration 0) whose encoder.json
-    differs from the weights at ``encoder`` (say, pretrained again on another kind of GPU), so that it
+    differs from the weights at ``encoder`` (another pretraining, another weights file), so that it
     starts again with them; a run with iterations is kept (train.py refuses to resume it)."""
     from interrep_mjx.rl.checkpoint import CheckpointMismatch, check_encoder, read_config
     from interrep_mjx.runs import run_encoder
