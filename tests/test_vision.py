@@ -196,3 +196,22 @@ def test_compact_weights_round_trip(tmp_path):
     (tmp_path / "bad.npz").write_bytes(b"not an npz")
     with pytest.raises(CheckpointError, match="not a readable compact"):
         make_encoder("vit_s16", weights=tmp_path / "bad.npz", image_size=64)
+
+
+def test_default_weights_are_the_users_pretraining_else_the_shipped_ones_at_their_size(tmp_path, monkeypatch,
+                                                                                     capsys):
+    from interrep_mjx.vision import encoder as encoder_module
+    from interrep_mjx.vision import save_compact
+    shipped = tmp_path / "shipped.npz"
+    save_compact(shipped, make_encoder("vit_s16", weights=None, image_size=32, seed=5).variables)
+    monkeypatch.setattr(encoder_module, "SHIPPED_WEIGHTS", shipped)
+    monkeypatch.setattr(encoder_module, "SHIPPED_IMAGE_SIZE", 32)
+    monkeypatch.setenv("INTERREP_MJX_WEIGHTS", str(tmp_path / "own"))  # no pretraining of the user's yet
+    assert make_encoder("vit_s16", image_size=32).source == str(shipped)
+    other = make_encoder("vit_s16", image_size=48)  # another size: random init, and the warning says why
+    assert other.source == "random init"
+    assert "the shipped ones (shipped.npz) are for 32 px, not 48; using RANDOM" in capsys.readouterr().err
+    encoder_module.save_encoder(tmp_path / "own", make_encoder("vit_s16", weights=None, image_size=32).variables)
+    assert make_encoder("vit_s16", image_size=32).source == str(tmp_path / "own")  # the user's own come first
+    assert make_encoder("resnet50", image_size=32).source == "random init"
+    assert "no pretrained resnet50 weights; using RANDOM" in capsys.readouterr().err

@@ -3,8 +3,8 @@
 Weights: a path to an orbax checkpoint written by ``vision.pretrain`` (or by
 ``save_encoder``), a compact ``.npz`` (``save_compact``: int8 per output channel, a quarter of
 the size, the same on every machine), a PyTorch ``.pth`` (timm/MVP ViT or torchvision ResNet-50),
-"default" (the project's own MAE weights if present, else random init with a
-loud warning), or None (random init).
+"default" (the user's own MAE pretraining if present, else at 224 px the project's shipped int8 MAE
+weights, else random init with a loud warning), or None (random init).
 """
 
 from __future__ import annotations
@@ -26,9 +26,25 @@ ENCODERS = ("vit_s16", "resnet50")
 
 
 def default_weights_path() -> Path:
-    """$INTERREP_MJX_WEIGHTS, else weights/vit_s16_mae in the repository."""
+    """Where ``vision.pretrain`` writes: $INTERREP_MJX_WEIGHTS, else weights/vit_s16_mae in the repository."""
     env = os.environ.get("INTERREP_MJX_WEIGHTS")
     return Path(env) if env else Path(__file__).resolve().parents[2] / "weights" / "vit_s16_mae"
+
+
+SHIPPED_WEIGHTS = Path(__file__).resolve().parents[2] / "weights" / "vit_s16_mae_int8.npz"  # weights/README.md
+SHIPPED_IMAGE_SIZE = 224  # the size they were pretrained at (their position embeddings fit no other)
+
+
+def _default_weights(image_size: int) -> tuple[Path | None, str]:
+    """The ViT-S/16 weights ``"default"`` names at image_size, or None and why there are none."""
+    own = default_weights_path()
+    if own.exists():
+        return own, ""
+    if SHIPPED_WEIGHTS.is_file() and image_size == SHIPPED_IMAGE_SIZE:
+        return SHIPPED_WEIGHTS, ""
+    shipped = (f"; the shipped ones ({SHIPPED_WEIGHTS.name}) are for {SHIPPED_IMAGE_SIZE} px, not {image_size}"
+               if SHIPPED_WEIGHTS.is_file() else "")
+    return None, f"no pretrained vit_s16 weights at {own}{shipped}"
 
 
 @dataclasses.dataclass(frozen=True)
@@ -142,9 +158,11 @@ def make_encoder(kind: str = "vit_s16", weights: str | Path | None = "default", 
     module, dim, grid = _module(kind, dtype, attention, image_size)
     variables = module.init(jax.random.PRNGKey(seed), jnp.zeros((1, image_size, image_size, 3)))
     source = "random init"
-    path = default_weights_path() if weights == "default" and kind == "vit_s16" else weights
-    if weights == "default" and (path is None or not Path(path).exists()):
-        print(f"interrep_mjx: WARNING: no pretrained {kind} weights at {path}; using RANDOM encoder "
+    path, missing = weights, ""
+    if weights == "default":
+        path, missing = _default_weights(image_size) if kind == "vit_s16" else (None, f"no pretrained {kind} weights")
+    if weights == "default" and path is None:
+        print(f"interrep_mjx: WARNING: {missing}; using RANDOM encoder "
               "weights. Train some with `python -m interrep_mjx.vision.pretrain` or pass --encoder PATH.",
               file=sys.stderr)
     elif path is not None:
