@@ -388,7 +388,8 @@ def _train_loop(args, started: Started, primary: bool, log, t_call: float) -> in
 
     from interrep_mjx.rl import checkpoint as ck
 
-    run_dir, (env, fns, runners, aux, start, steps_start) = args.out, started[:6]
+    run_dir, env, fns, runners, aux = args.out, started.env, started.fns, started.runners, started.aux
+    start, steps_start = started.iteration, started.env_steps
     chunk = min(args.checkpoint_every, args.iters)
 
     @jax.jit

@@ -25,14 +25,15 @@ from interrep_mjx.vision.vit import ResNet50, ViT
 ENCODERS = ("vit_s16", "resnet50")
 
 
+WEIGHTS_DIR = Path(__file__).resolve().parents[2] / "weights"  # in the repository
+SHIPPED_WEIGHTS = WEIGHTS_DIR / "vit_s16_mae_int8.npz"  # the project's MAE weights (`gpu_session.sh weights`)
+SHIPPED_IMAGE_SIZE = 224  # the size they were pretrained at (their position embeddings fit no other)
+
+
 def default_weights_path() -> Path:
     """Where ``vision.pretrain`` writes: $INTERREP_MJX_WEIGHTS, else weights/vit_s16_mae in the repository."""
     env = os.environ.get("INTERREP_MJX_WEIGHTS")
-    return Path(env) if env else Path(__file__).resolve().parents[2] / "weights" / "vit_s16_mae"
-
-
-SHIPPED_WEIGHTS = Path(__file__).resolve().parents[2] / "weights" / "vit_s16_mae_int8.npz"  # weights/README.md
-SHIPPED_IMAGE_SIZE = 224  # the size they were pretrained at (their position embeddings fit no other)
+    return Path(env) if env else WEIGHTS_DIR / "vit_s16_mae"
 
 
 def _default_weights(image_size: int) -> tuple[Path | None, str]:
