@@ -51,6 +51,11 @@ def read_torch_state_dict(path: str | Path) -> dict[str, np.ndarray]:
     return {k.removeprefix("module."): v.detach().cpu().numpy() for k, v in obj.items() if hasattr(v, "detach")}
 
 
+def first_errors(errors: list[str], limit: int) -> str:
+    """The first ``limit`` of ``errors``, '; '-joined, and how many more there are."""
+    return "; ".join(errors[:limit]) + (f" (+{len(errors) - limit} more)" if len(errors) > limit else "")
+
+
 def _assign(target: dict, sd: dict[str, np.ndarray], rules: list[tuple[str, tuple, Callable]]) -> LoadReport:
     """rules: (torch key, flax path, transform). Fills target (nested dict of arrays) in place."""
     used, errors = [], []
@@ -69,8 +74,7 @@ def _assign(target: dict, sd: dict[str, np.ndarray], rules: list[tuple[str, tupl
         node[path[-1]] = value.astype(np.float32)
         used.append(key)
     if errors:
-        raise CheckpointError("checkpoint does not fit the model: " + "; ".join(errors[:10])
-                              + (f" (+{len(errors) - 10} more)" if len(errors) > 10 else ""))
+        raise CheckpointError("checkpoint does not fit the model: " + first_errors(errors, 10))
     return LoadReport(loaded=used, unexpected=sorted(set(sd) - set(used)))
 
 

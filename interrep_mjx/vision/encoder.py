@@ -18,8 +18,8 @@ from typing import Any, Callable
 import jax
 import jax.numpy as jnp
 
-from interrep_mjx.vision.checkpoints import (CheckpointError, read_torch_state_dict, resnet50_from_torch,
-                                             vit_from_torch)
+from interrep_mjx.vision.checkpoints import (CheckpointError, first_errors, read_torch_state_dict,
+                                             resnet50_from_torch, vit_from_torch)
 from interrep_mjx.vision.vit import ResNet50, ViT
 
 ENCODERS = ("vit_s16", "resnet50")
@@ -132,8 +132,7 @@ def _restore_compact(path: Path, like: Any) -> Any:
             errors.append(f"{name}: shape {w.shape} != expected {np.shape(ref)}")
         leaves.append(w)
     if errors:
-        raise CheckpointError(f"{path}: cannot restore encoder weights (" + "; ".join(errors[:6])
-                              + (f" (+{len(errors) - 6} more)" if len(errors) > 6 else "") + ")")
+        raise CheckpointError(f"{path}: cannot restore encoder weights ({first_errors(errors, 6)})")
     return jax.tree_util.tree_unflatten(treedef, leaves)
 
 
@@ -159,14 +158,14 @@ def make_encoder(kind: str = "vit_s16", weights: str | Path | None = "default", 
     module, dim, grid = _module(kind, dtype, attention, image_size)
     variables = module.init(jax.random.PRNGKey(seed), jnp.zeros((1, image_size, image_size, 3)))
     source = "random init"
-    path, missing = weights, ""
+    path = weights
     if weights == "default":
         path, missing = _default_weights(image_size) if kind == "vit_s16" else (None, f"no pretrained {kind} weights")
-    if weights == "default" and path is None:
-        print(f"interrep_mjx: WARNING: {missing}; using RANDOM encoder "
-              "weights. Train some with `python -m interrep_mjx.vision.pretrain` or pass --encoder PATH.",
-              file=sys.stderr)
-    elif path is not None:
+        if path is None:
+            print(f"interrep_mjx: WARNING: {missing}; using RANDOM encoder "
+                  "weights. Train some with `python -m interrep_mjx.vision.pretrain` or pass --encoder PATH.",
+                  file=sys.stderr)
+    if path is not None:
         path = Path(path)
         if path.suffix in (".pth", ".pt"):
             sd = read_torch_state_dict(path)
