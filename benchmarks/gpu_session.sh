@@ -41,7 +41,8 @@
 #                PROTOCOL_DIR. On the same machine .gpu_live/ keeps the run and its compile cache between chunks
 #   learning     learning A/B (benchmarks/learning.py): VARIANTS (default "default,std1") side by side for LEARN_MIN
 #                minutes (default 7.5) with the shared train.py flags LEARN_FLAGS (default: the state feature, 256
-#                worlds) on LEARN_DEMOS (default benchmarks/results/learning/demos.npz) and their objects;
+#                worlds) on LEARN_DEMOS (default benchmarks/results/learning/demos.npz) and their objects
+#                (LEARN_OBJECTS: a comma list instead, or "default" for the hand's own training objects);
 #                DIR/learning.tar.gz holds every run's log, config, metrics, curve and latest checkpoint, with
 #                summary.json and curves.png beside it. LEARN_RESUME=<an earlier learning.tar.gz> continues its
 #                runs (LEARN_INIT=<one of them>: the other VARIANTS start from its checkpoint); LEARN_MEM (0.9) is
@@ -264,7 +265,8 @@ table1)
   tar czf "$OUT/run.tar.gz" -C "$work" "${keep[@]}" ;;
 learning)
   ldemos=${LEARN_DEMOS:-benchmarks/results/learning/demos.npz}
-  lobjects=$(python3 -c "import numpy as np, sys; z = np.load(sys.argv[1]); print(','.join(sorted({str(z['object_names'][i]) for i in z['object_id']})))" "$ldemos")
+  lobjects=${LEARN_OBJECTS:-$(python3 -c "import numpy as np, sys; z = np.load(sys.argv[1]); print(','.join(sorted({str(z['object_names'][i]) for i in z['object_id']})))" "$ldemos")}
+  names=(); [ "$lobjects" != default ] && names=(--object-names "$lobjects")
   resume=()
   if [ -n "${LEARN_RESUME:-}" ]; then  # a learning.tar.gz of an earlier run: its variants continue
     rm -rf /tmp/learn_prev && mkdir -p /tmp/learn_prev && tar xzf "$LEARN_RESUME" -C /tmp/learn_prev
@@ -276,7 +278,7 @@ learning)
   timeout "${T:-590}" python benchmarks/learning.py --out /tmp/learning --minutes "${LEARN_MIN:-7.5}" "${resume[@]}" \
      --mem_fraction "${LEARN_MEM:-0.9}" --grace "${LEARN_GRACE:-1.5}" \
      --variants "${VARIANTS:-default,std1}" -- ${LEARN_FLAGS:---feature state --num_envs 256 --checkpoint_every 2} \
-     --demos "$ldemos" --object-names "$lobjects" --iters "${LEARN_ITERS:-100000}" "${encoder[@]}" 2>&1 | quiet \
+     --demos "$ldemos" "${names[@]}" --iters "${LEARN_ITERS:-100000}" "${encoder[@]}" 2>&1 | quiet \
      | tee "$OUT/learning.log"
   cp /tmp/learning/summary.json /tmp/learning/curves.png "$OUT/" 2>/dev/null
   if [ -n "${LEARN_EVAL:-}" ]; then  # every run's latest checkpoint, deterministic, side by side on the GPU
