@@ -10,6 +10,7 @@ import pytest
 import eval as eval_cli
 import train as train_cli
 from interrep_mjx.cli import train as train_module
+from interrep_mjx.cli.evaluate import interval95
 from interrep_mjx.envs import default_config as default_env_config
 from interrep_mjx.rl.checkpoint import CheckpointMismatch, check_resume
 from interrep_mjx.runs import LEGACY_PHYSICS, env_config, physics_for_resume, physics_of
@@ -279,3 +280,12 @@ def test_a_call_stopped_in_the_clones_check_keeps_the_clone_and_its_resume_check
     assert len(checks) == 1 and read_metrics(run) == [{**row, **check}]
     train_cli.main(flags + ["--resume"])  # checked: not again
     assert len(checks) == 1 and read_metrics(run) == [{**row, **check}]
+
+
+def test_the_success_interval_is_binomial_for_one_seed_and_over_seeds_for_several():
+    """One seed: 1.96 sqrt(p (1 - p) / n) over its episodes (0 at p = 0 or 1); several: the t-interval."""
+    mean, half = interval95([50.0], episodes=100)
+    assert mean == 50.0 and abs(half - 9.8) < 0.01
+    assert interval95([100.0], episodes=10) == (100.0, 0.0)
+    mean, half = interval95([40.0, 60.0], episodes=100)
+    assert mean == 50.0 and abs(half - 12.706 * 10) < 0.01  # s = 14.1, s / sqrt(2) = 10

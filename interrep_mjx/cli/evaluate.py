@@ -5,7 +5,8 @@
 
 Every object is tried ``--episodes`` times per seed with the deterministic policy (the
 mean action); success = the task's criterion (Adroit grasp: the object within 3 cm of its
-target for >= 50 steps). With several seeds the table gives the mean and a 95 % interval over seeds.
+target for >= 50 steps). The table gives the mean and a 95 % interval: over seeds with several seeds,
+binomial over the episodes (normal approximation) with one.
 """
 
 from __future__ import annotations
@@ -41,13 +42,18 @@ def parse_args(argv=None):
     return args
 
 
-def interval95(values):
-    """(mean, half-width of the 95 % t-interval) over seeds."""
+def interval95(rates, episodes: int) -> tuple[float, float]:
+    """(mean, half-width of its 95 % interval) of success rates in %, one per seed.
+
+    Several seeds: the t-interval over seeds. One seed: the binomial interval over its ``episodes``
+    trials (normal approximation), so a single run still says how far its rate can be trusted.
+    """
     import numpy as np
     from scipy import stats
-    v = np.asarray(values, float)
+    v = np.asarray(rates, float)
     if len(v) < 2:
-        return float(v.mean()), 0.0
+        p = float(v.mean()) / 100
+        return 100 * p, float(100 * 1.959964 * np.sqrt(p * (1 - p) / episodes))
     return float(v.mean()), float(stats.t.ppf(0.975, len(v) - 1) * v.std(ddof=1) / np.sqrt(len(v)))
 
 
@@ -87,9 +93,9 @@ def _evaluate(argv: list[str]) -> dict:
     per_obj = success.reshape(len(config["seeds"]), len(names), args.episodes).mean(-1)  # (seeds, O)
     rows = []
     for i, n in enumerate(names):
-        m, h = interval95(100 * per_obj[:, i])
+        m, h = interval95(100 * per_obj[:, i], args.episodes)
         rows.append(dict(object=n, success=m, ci95=h))
-    mean, half = interval95(100 * per_obj.mean(1))
+    mean, half = interval95(100 * per_obj.mean(1), args.episodes * len(names))
     name = args.name or (Path(args.objects).name if args.objects else "train_objects")
     name += "" if args.iteration is None else f"_iter{args.iteration}"
     result = dict(run=str(run), iteration=step, feature=config["feature"], algo=config["algo"],
