@@ -93,6 +93,24 @@ def test_training_improves_return(point, algo):
         assert (np.abs(kl[5:] / fns.npg_delta - 1) < 0.5).mean() > 0.9, kl
 
 
+def test_dapg_can_move_the_projections_too(point):
+    """dapg_train_projection: NPG's step moves the FC128 projection as well as the head, within the same
+    KL budget, and the return still improves; by default the projection stays as it started (the paper)."""
+    env, obs = point
+    demos = _point_demos(env)
+    for train_proj in (False, True):
+        cfg = default_config()
+        cfg.update(num_envs=64, num_iters=30, hidden=(64, 64), dapg_train_projection=train_proj)
+        fns = make_train(cfg, env, obs, demos)
+        runner = fns.init(jax.random.PRNGKey(0))
+        new, m = jax.jit(fns.train)(jax.random.PRNGKey(0))
+        proj0, proj1 = jax.tree.leaves(runner.params["proj"]), jax.tree.leaves(new.params["proj"])
+        assert any(not np.array_equal(a, b) for a, b in zip(proj0, proj1)) == train_proj
+        kl, ret = np.asarray(m["kl"]), np.asarray(m["episode_return"])
+        assert (np.abs(kl[5:] / fns.npg_delta - 1) < 0.5).mean() > 0.9, kl
+        assert ret[-5:].mean() > ret[:5].mean() + 15, (train_proj, ret)
+
+
 @pytest.mark.parametrize("algo", ["dapg", "ppo"])
 def test_from_scratch_runs_with_uneven_minibatches(point, algo):
     """No demos, and 3 worlds x horizon samples that value minibatches of 7 and 4 PPO minibatches do not divide."""

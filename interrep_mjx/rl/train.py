@@ -17,7 +17,8 @@ lambda0 * lambda1^k on the demonstrations' mean log-likelihood (Eq. 7; ``demo_te
 gradient by CG on the Fisher (KL Hessian), step alpha = sqrt(2 delta / g^T F^-1 g).
 ``use_demos=False`` is the from-scratch variant (Eq. 10). A physics restart is a truncation
 (bootstrapped from the value). The value baseline (inputs: features and t / horizon) is fitted
-by Adam on the GAE returns. The projections (FC128) are frozen (trained by BC).
+by Adam on the GAE returns. The projections (FC128) are frozen (trained by BC) unless
+``dapg_train_projection``.
 PPO (``algo='ppo'``): clipped surrogate, value loss, running observation normalisation;
 the projections train too unless ``freeze_projection``.
 A non-finite loss or update leaves the parameters unchanged and counts in ``nan_skipped``.
@@ -60,6 +61,7 @@ def default_config() -> ml_collections.ConfigDict:
                              # the paper); see npg_step_size
         cg_iters=10,
         cg_damping=1e-4,
+        dapg_train_projection=False,  # NPG also moves the FC128 projections (the paper: frozen after BC)
         vf_lr=1e-3,
         vf_epochs=4,
         vf_minibatch_size=512,  # value fit: epochs x samples / size Adam steps (mjrl: 2 x 40 K / 64)
@@ -237,24 +239,33 @@ def make_train(config: ml_collections.ConfigDict, env, observer: Observer, demos
         params, norm = runner.params, runner.norm
         feat = jax.lax.stop_gradient(features(nets, params, norm, trs.pro, trs.vis))  # (T, B, F)
         adv, ret, v, t = _advantages(params, trs, feat)
-        feat_f, act_f, adv_f, ret_f, v_f, t_f = _flat((feat, trs.action, adv, ret, v, t))
+        feat_f, act_f, adv_f, ret_f, v_f, t_f, pro_f, vis_f = _flat((feat, trs.action, adv, ret, v, t,
+                                                                     trs.pro, trs.vis))
         adv_w = (adv_f - adv_f.mean()) / (adv_f.std() + 1e-8)
         # demo term (Eq. 7): weight lambda0 * lambda1^k on the demos' mean log-likelihood, beside the RL
         # term's mean; unlike a per-sample weight in one mean over both sets, it does not shrink as the
         # worlds (RL samples) grow, and unlike lambda0 * max(A) it does not grow with the batch either
         w_demo = cfg.lambda0 * cfg.lambda1 ** runner.iteration.astype(jnp.float32) if use_demos else jnp.zeros(())
         dfeat = features(nets, params, norm, demos.pro, demos.vis) if use_demos else None
-        theta0, unravel = ravel_pytree({"pi": params["pi"], "log_std": params["log_std"]})
+        # NPG's parameters: the policy head and its log-std; the projections too with dapg_train_projection
+        # (the paper freezes them after BC)
+        moved = ("pi", "log_std") + (("proj",) if cfg.dapg_train_projection else ())
+        theta0, unravel = ravel_pytree({k: params[k] for k in moved})
 
         def with_theta(theta):
             return {**params, **unravel(theta)}
 
+        def dist(theta, pro, vis, frozen):
+            """The policy at theta on raw inputs, or on their frozen projection ``frozen``."""
+            p = with_theta(theta)
+            return policy_dist(nets, p, features(nets, p, norm, pro, vis) if cfg.dapg_train_projection else frozen)
+
         def surrogate(theta):
-            mean, log_std = policy_dist(nets, with_theta(theta), feat_f)
+            mean, log_std = dist(theta, pro_f, vis_f, feat_f)
             lp = log_prob(mean, log_std, act_f)
             if not use_demos:
                 return jnp.mean(lp * adv_w)
-            mean_d, log_std_d = policy_dist(nets, with_theta(theta), dfeat)
+            mean_d, log_std_d = dist(theta, demos.pro, demos.vis, dfeat)
             lp_d = log_prob(mean_d, log_std_d, demos.action)
             if cfg.demo_term == "pooled":  # one mean over both sets, per-demo-sample weight w * max(A)
                 return jnp.mean(jnp.concatenate([lp * adv_w, lp_d * w_demo * adv_w.max()]))
@@ -264,7 +275,7 @@ def make_train(config: ml_collections.ConfigDict, env, observer: Observer, demos
         mean0, log_std0 = jax.lax.stop_gradient(mean0), jax.lax.stop_gradient(log_std0)
 
         def mean_kl(theta):
-            mean, log_std = policy_dist(nets, with_theta(theta), feat_f)
+            mean, log_std = dist(theta, pro_f, vis_f, feat_f)
             return jnp.mean(gaussian_kl(mean0, log_std0, mean, log_std))
 
         g = jax.grad(surrogate)(theta0)
@@ -272,6 +283,8 @@ def make_train(config: ml_collections.ConfigDict, env, observer: Observer, demos
                               npg_delta, cfg.cg_iters)
         theta1 = theta0 + step
         kl = mean_kl(theta1)
+        if cfg.dapg_train_projection:  # the value is fitted on the features the next rollout will see
+            feat_f = jax.lax.stop_gradient(features(nets, with_theta(theta1), norm, pro_f, vis_f))
         v_new, opt_state, vf_loss = _fit_value(params, runner.opt_state, feat_f, t_f, ret_f, k_vf)
         new = {**with_theta(theta1), "v": v_new}
         ok = _finite(new) & jnp.isfinite(surrogate(theta0)) & jnp.isfinite(kl)
