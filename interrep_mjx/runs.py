@@ -293,7 +293,8 @@ def init_runners(fns, observer, env, demos, aux, seeds, bc_epochs, bc_lr, log=pr
 
     def one(seed):
         key = jax.random.PRNGKey(seed)
-        params = init_params(fns.nets, key, observer.pro_dim, observer.vis_dim, env.action_size, fns.log_std0)
+        params = init_params(fns.nets, key, observer.pro_dim, observer.vis_dim, env.action_size, fns.log_std0,
+                             fns.value_extra)
         norm = Normalizer.identity(observer.pro_dim, observer.vis_dim)
         bc = jnp.zeros(max(bc_epochs, 1))
         if demos is not None:

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from interrep_mjx.envs import MjxEnv, make_env
+from interrep_mjx.envs.point import PointReach
 from interrep_mjx.rl import Demos, Observer, default_config, make_train
 from interrep_mjx.rl.networks import gaussian_kl, init_params, log_prob, make_networks, policy_dist
 from interrep_mjx.rl.npg import conjugate_gradient, fisher_vector_product
@@ -109,6 +110,40 @@ def test_dapg_can_move_the_projections_too(point):
         kl, ret = np.asarray(m["kl"]), np.asarray(m["episode_return"])
         assert (np.abs(kl[5:] / fns.npg_delta - 1) < 0.5).mean() > 0.9, kl
         assert ret[-5:].mean() > ret[:5].mean() + 15, (train_proj, ret)
+
+
+class _HiddenTarget(PointReach):
+    """point_reach whose f_pro (4,) lacks the target offset; obs["state"] (6,) = [f_pro, target - position]."""
+
+    def _obs(self, d, target):
+        full = super()._obs(d, target)["f_pro"]
+        return dict(f_pro=full[:4], state=full)
+
+
+def test_value_state_reads_what_the_policy_cannot_see():
+    """value_state: the value also reads obs["state"] after f_pro. Where the return depends on something
+    the policy's inputs lack (the target's offset), that value fits the returns far better than the
+    policy-input value (unexplained variance under half); the policy's parameters keep their shapes,
+    and PPO's value reads the state too."""
+    env, obs = _HiddenTarget(), Observer(pro_dim=4, vis_dim=0)
+    unexplained = {}
+    for algo, value_state in (("dapg", False), ("dapg", True), ("ppo", True)):
+        cfg = default_config()
+        cfg.update(algo=algo, use_demos=False, num_envs=32, num_iters=10 if algo == "dapg" else 2, hidden=(64, 64),
+                   value_state=value_state, vf_epochs=10, vf_minibatch_size=64)
+        fns = make_train(cfg, env, obs)
+        assert fns.value_extra == (2 if value_state else 0)
+        runner, m = jax.jit(fns.train)(jax.random.PRNGKey(3))
+        assert runner.params["v"]["params"]["hidden_0"]["kernel"].shape[0] == 128 + fns.value_extra + 1
+        assert runner.params["pi"]["params"]["hidden_0"]["kernel"].shape[0] == 128
+        assert np.isfinite(np.asarray(m["explained_variance"])).all()
+        if algo == "dapg":
+            unexplained[value_state] = float(np.mean(1 - np.asarray(m["explained_variance_after_fit"])[5:]))
+    assert unexplained[True] < 0.5 * unexplained[False], unexplained
+    cfg = default_config()
+    cfg.update(value_state=True, use_demos=False)
+    with pytest.raises(ValueError, match="no obs"):
+        make_train(cfg, PointReach(), Observer(pro_dim=6, vis_dim=0))
 
 
 @pytest.mark.parametrize("algo", ["dapg", "ppo"])

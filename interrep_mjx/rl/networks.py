@@ -107,14 +107,15 @@ def make_networks(action_size: int, hidden: Sequence[int] = (256, 256), width: i
 
 
 def init_params(nets: Networks, key: jax.Array, pro_dim: int, vis_dim: int, action_size: int,
-                log_std: jax.Array | None = None) -> dict:
-    """{'proj', 'pi', 'log_std', 'v'} parameters; log_std (action_size,) defaults to 0 (std 1)."""
+                log_std: jax.Array | None = None, value_extra: int = 0) -> dict:
+    """{'proj', 'pi', 'log_std', 'v'} parameters; log_std (action_size,) defaults to 0 (std 1);
+    value_extra: inputs the value reads after the projected features (the true state's, ``value_state``)."""
     k1, k2, k3 = jax.random.split(key, 3)
     proj = nets.projector.init(k1, jnp.zeros((1, pro_dim)), jnp.zeros((1, vis_dim)))
     feat = nets.projector.apply(proj, jnp.zeros((1, pro_dim)), jnp.zeros((1, vis_dim)))
     log_std = jnp.zeros(action_size) if log_std is None else jnp.asarray(log_std, jnp.float32)
     return dict(proj=proj, pi=nets.policy.init(k2, feat), log_std=log_std,
-                v=nets.value.init(k3, _value_input(feat, jnp.zeros(1))))
+                v=nets.value.init(k3, _value_input(jnp.zeros((1, feat.shape[-1] + value_extra)), jnp.zeros(1))))
 
 
 def features(nets: Networks, params: dict, norm: Normalizer, pro: jax.Array, vis: jax.Array) -> jax.Array:
@@ -138,7 +139,7 @@ def _value_input(feat: jax.Array, time: jax.Array) -> jax.Array:
 
 
 def value(nets: Networks, params: dict, feat: jax.Array, time: jax.Array) -> jax.Array:
-    """(...,) value of projected features feat (..., F) at episode time ``time`` (...,) = step / horizon
+    """(...,) value of projected features feat (..., F) (and any ``value_extra`` inputs after them) at episode time ``time`` (...,) = step / horizon
     in [0, 1] (mjrl's baseline also reads the time: the return left depends on the steps left)."""
     return nets.value.apply(params["v"], _value_input(feat, time))[..., 0]
 

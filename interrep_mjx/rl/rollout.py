@@ -34,9 +34,14 @@ class Observer:
     def pro(self, state) -> jax.Array:
         return state.obs["f_pro"]
 
+    def priv(self, state) -> jax.Array:
+        """The env's true state after f_pro, ``obs["state"][pro_dim:]``: the ``state`` feature, and the
+        extra input of a value that reads it (``train.value_state``)."""
+        return state.obs["state"][..., self.pro_dim:]
+
     def vis(self, state, key: jax.Array, aux=None) -> jax.Array:
         if self.privileged:
-            return state.obs["state"][..., self.pro_dim:]
+            return self.priv(state)
         if self.visual is None or self.vis_dim == 0:
             return jnp.zeros(state.obs["f_pro"].shape[:-1] + (0,))
         return self.visual(state.data, state.info["object_id"], key, aux)
@@ -53,6 +58,7 @@ class Transition(NamedTuple):
     physics_reset: jax.Array  # (T, B) 1 where a world restarted (non-finite or diverged physics)
     metrics: dict        # name -> (T, B): the env's per-step metrics (reward terms, contacts, ...)
     qpos: jax.Array      # (T, B, nq) joint positions before the action (demos from a policy re-render them)
+    priv: jax.Array | None = None  # (T, B, S) the env's true state (Observer.priv), where the value reads it
 
 
 def shard_worlds(tree, mesh):
@@ -75,9 +81,11 @@ class Starts(NamedTuple):
 
 def collect(env, observer: Observer, nets: Networks, params: dict, norm: Normalizer, key: jax.Array,
             num_envs: int, object_ids: jax.Array | None = None, deterministic: bool = False, aux=None,
-            mesh=None, starts: Starts | None = None, progress: str | None = None, progress_index=None):
+            mesh=None, starts: Starts | None = None, progress: str | None = None, progress_index=None,
+            keep_state: bool = False):
     """One episode in each of num_envs worlds. Returns (Transition of (T, B, ...), final state).
     object_ids (B,): the worlds' objects (random placements); starts: their whole placements instead.
+    keep_state: also record the env's true state (``Transition.priv``) for a value that reads it.
     mesh: optional 1-D device mesh; the worlds are split over its devices (data parallel),
     and XLA inserts the cross-device reductions the update needs. progress: label of progress lines
     on the CPU ('{}' filled by the traced progress_index), one per render tick at most
@@ -107,7 +115,7 @@ def collect(env, observer: Observer, nets: Networks, params: dict, norm: Normali
         nxt = jax.vmap(env.step)(state, action)
         tr = Transition(pro, vis, action, log_prob(mean, log_std, action), nxt.reward, nxt.done,
                         nxt.metrics["success"], nxt.metrics.get("physics_reset", jnp.zeros_like(nxt.reward)),
-                        nxt.metrics, state.data.qpos)
+                        nxt.metrics, state.data.qpos, observer.priv(state) if keep_state else None)
         return (nxt, vis), tr
 
     def tick(carry, k):

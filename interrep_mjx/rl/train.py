@@ -16,8 +16,9 @@ DAPG (``algo='dapg'``): policy gradient on whitened GAE advantages plus the demo
 lambda0 * lambda1^k on the demonstrations' mean log-likelihood (Eq. 7; ``demo_term``), natural
 gradient by CG on the Fisher (KL Hessian), step alpha = sqrt(2 delta / g^T F^-1 g).
 ``use_demos=False`` is the from-scratch variant (Eq. 10). A physics restart is a truncation
-(bootstrapped from the value). The value baseline (inputs: features and t / horizon) is fitted
-by Adam on the GAE returns. The projections (FC128) are frozen (trained by BC) unless
+(bootstrapped from the value). The value baseline (inputs: features and t / horizon; with
+``value_state`` also the env's true state, which the policy never sees) is fitted by Adam on the GAE
+returns. The projections (FC128) are frozen (trained by BC) unless
 ``dapg_train_projection``.
 PPO (``algo='ppo'``): clipped surrogate, value loss, running observation normalisation;
 the projections train too unless ``freeze_projection``.
@@ -36,8 +37,8 @@ import optax
 from flax import struct
 from jax.flatten_util import ravel_pytree
 
-from interrep_mjx.rl.networks import (LOG_STD_MIN, Networks, Normalizer, features, gaussian_kl, init_params,
-                                      log_prob, make_networks, policy_dist, value)
+from interrep_mjx.rl.networks import (LOG_STD_MIN, NORM_STD_FLOOR, Networks, Normalizer, features, gaussian_kl,
+                                      init_params, log_prob, make_networks, policy_dist, value)
 from interrep_mjx.rl.npg import fisher_vector_product, npg_step
 from interrep_mjx.rl.rollout import Observer, Starts, collect, episode_metrics, gae
 
@@ -66,6 +67,8 @@ def default_config() -> ml_collections.ConfigDict:
         vf_epochs=4,
         vf_minibatch_size=512,  # value fit: epochs x samples / size Adam steps (mjrl: 2 x 40 K / 64)
         restart_as_truncation=True,  # a physics restart bootstraps from the value (False: ends the episode)
+        value_state=False,   # the value also reads obs["state"] after f_pro (object pose, fingertips, contacts),
+                             # standardised per batch; the policy never sees it (an asymmetric critic)
         # PPO (Brax-style defaults)
         ppo_lr=3e-4,
         ppo_epochs=4,
@@ -111,6 +114,7 @@ class TrainFns:
     nets: Networks
     log_std0: jax.Array  # (A,) the policy's initial log-std (initial_log_std)
     npg_delta: float     # NPG's KL step (npg_step_size)
+    value_extra: int = 0  # inputs the value reads beside the policy's features (value_state: the true state's)
 
 
 def _select(ok, new, old):
@@ -128,6 +132,22 @@ def _minibatch_indices(key: jax.Array, rows: int, num: int) -> jax.Array:
 def explained_variance(pred: jax.Array, target: jax.Array) -> jax.Array:
     """1 - Var(target - pred) / Var(target): 1 for a perfect value fit, 0 for a constant."""
     return 1.0 - jnp.var(target - pred) / (jnp.var(target) + 1e-8)
+
+
+def standardise_batch(x: jax.Array | None) -> jax.Array | None:
+    """x (..., S) standardised by its own mean and std over all leading axes (std floored at
+    NORM_STD_FLOOR, clipped to +-10, no gradient); None stays None."""
+    if x is None:
+        return None
+    flat = x.reshape(-1, x.shape[-1])
+    z = (x - flat.mean(0)) / jnp.maximum(flat.std(0), NORM_STD_FLOOR)
+    return jax.lax.stop_gradient(jnp.clip(z, -10.0, 10.0))
+
+
+def value_inputs(feat: jax.Array, priv: jax.Array | None) -> jax.Array:
+    """The value's features: the policy's projected features (..., F), and the standardised true
+    state (..., S) after them where the value reads it (``value_state``)."""
+    return feat if priv is None else jnp.concatenate([feat, priv], -1)
 
 
 def std_metrics(log_std: jax.Array, num_arm: int) -> dict:
@@ -188,6 +208,12 @@ def make_train(config: ml_collections.ConfigDict, env, observer: Observer, demos
     if use_demos and demos is None:
         raise ValueError("DAPG with demos needs demonstrations (or use_demos=False / --no-demos)")
     nets = make_networks(env.action_size, cfg.hidden, cfg.projection_width)
+    value_extra = 0
+    if cfg.value_state:
+        obs = jax.eval_shape(env.reset, jax.random.PRNGKey(0)).obs
+        if "state" not in obs:
+            raise ValueError(f"value_state: {type(env).__name__} has no obs['state'] for the value to read")
+        value_extra = obs["state"].shape[-1] - observer.pro_dim
     vf_opt = optax.adam(cfg.vf_lr)
     ppo_opt = optax.chain(optax.clip_by_global_norm(cfg.ppo_max_grad_norm), optax.adam(cfg.ppo_lr))
     n = cfg.num_envs
@@ -198,7 +224,8 @@ def make_train(config: ml_collections.ConfigDict, env, observer: Observer, demos
     def init(key, params=None, norm=None, aux=None) -> RunnerState:
         k_init, key = jax.random.split(key)
         if params is None:
-            params = init_params(nets, k_init, observer.pro_dim, observer.vis_dim, env.action_size, log_std0)
+            params = init_params(nets, k_init, observer.pro_dim, observer.vis_dim, env.action_size, log_std0,
+                                 value_extra)
         if norm is None:
             norm = Normalizer.identity(observer.pro_dim, observer.vis_dim)
         opt_state = vf_opt.init(params["v"]) if cfg.algo == "dapg" else ppo_opt.init(params)
@@ -238,9 +265,10 @@ def make_train(config: ml_collections.ConfigDict, env, observer: Observer, demos
     def _dapg(runner: RunnerState, trs, k_vf):
         params, norm = runner.params, runner.norm
         feat = jax.lax.stop_gradient(features(nets, params, norm, trs.pro, trs.vis))  # (T, B, F)
-        adv, ret, v, t = _advantages(params, trs, feat)
-        feat_f, act_f, adv_f, ret_f, v_f, t_f, pro_f, vis_f = _flat((feat, trs.action, adv, ret, v, t,
-                                                                     trs.pro, trs.vis))
+        priv = standardise_batch(trs.priv)
+        adv, ret, v, t = _advantages(params, trs, value_inputs(feat, priv))
+        feat_f, act_f, adv_f, ret_f, v_f, t_f, pro_f, vis_f, priv_f = _flat((feat, trs.action, adv, ret, v, t,
+                                                                             trs.pro, trs.vis, priv))
         adv_w = (adv_f - adv_f.mean()) / (adv_f.std() + 1e-8)
         # demo term (Eq. 7): weight lambda0 * lambda1^k on the demos' mean log-likelihood, beside the RL
         # term's mean; unlike a per-sample weight in one mean over both sets, it does not shrink as the
@@ -285,12 +313,13 @@ def make_train(config: ml_collections.ConfigDict, env, observer: Observer, demos
         kl = mean_kl(theta1)
         if cfg.dapg_train_projection:  # the value is fitted on the features the next rollout will see
             feat_f = jax.lax.stop_gradient(features(nets, with_theta(theta1), norm, pro_f, vis_f))
-        v_new, opt_state, vf_loss = _fit_value(params, runner.opt_state, feat_f, t_f, ret_f, k_vf)
+        vin_f = value_inputs(feat_f, priv_f)
+        v_new, opt_state, vf_loss = _fit_value(params, runner.opt_state, vin_f, t_f, ret_f, k_vf)
         new = {**with_theta(theta1), "v": v_new}
         ok = _finite(new) & jnp.isfinite(surrogate(theta0)) & jnp.isfinite(kl)
         params = _select(ok, new, params)
         opt_state = _select(ok, opt_state, runner.opt_state)
-        v_fit = value(nets, {"v": v_new}, feat_f, t_f)
+        v_fit = value(nets, {"v": v_new}, vin_f, t_f)
         metrics = dict(kl=kl, vf_loss=vf_loss, surrogate=surrogate(theta0), nan_skipped=1.0 - ok,
                        demo_weight=w_demo, explained_variance=explained_variance(v_f, ret_f),
                        explained_variance_after_fit=explained_variance(v_fit, ret_f), **info)
@@ -301,8 +330,10 @@ def make_train(config: ml_collections.ConfigDict, env, observer: Observer, demos
         rows = trs.pro.shape[0] * trs.pro.shape[1]
         norm = norm.update(trs.pro.reshape(rows, -1), trs.vis.reshape(rows, trs.vis.shape[-1]))
         feat = features(nets, params, norm, trs.pro, trs.vis)
-        adv, ret, v, t = _advantages(params, trs, jax.lax.stop_gradient(feat))
-        pro, vis, act, old_lp, adv, ret, v, t = _flat((trs.pro, trs.vis, trs.action, trs.log_prob, adv, ret, v, t))
+        priv = standardise_batch(trs.priv)
+        adv, ret, v, t = _advantages(params, trs, value_inputs(jax.lax.stop_gradient(feat), priv))
+        pro, vis, act, old_lp, adv, ret, v, t, priv = _flat((trs.pro, trs.vis, trs.action, trs.log_prob, adv, ret,
+                                                             v, t, priv))
 
         def loss(p, idx):
             pp = jax.tree.map(jax.lax.stop_gradient, p["proj"]) if cfg.freeze_projection else p["proj"]
@@ -313,7 +344,8 @@ def make_train(config: ml_collections.ConfigDict, env, observer: Observer, demos
             a = (a - a.mean()) / (a.std() + 1e-8)
             ratio = jnp.exp(lp - old_lp[idx])
             pg = -jnp.mean(jnp.minimum(ratio * a, jnp.clip(ratio, 1 - cfg.ppo_clip, 1 + cfg.ppo_clip) * a))
-            vl = jnp.mean((value(nets, p, f, t[idx]) - ret[idx]) ** 2)
+            vl = jnp.mean((value(nets, p, value_inputs(f, None if priv is None else priv[idx]), t[idx])
+                           - ret[idx]) ** 2)
             ent = jnp.sum(log_std + 0.5 * jnp.log(2 * jnp.pi * jnp.e))
             return pg + cfg.ppo_vf_coef * vl - cfg.ppo_entropy * ent, (pg, vl)
 
@@ -340,7 +372,7 @@ def make_train(config: ml_collections.ConfigDict, env, observer: Observer, demos
         key, k_roll, k_upd = jax.random.split(runner.key, 3)
         trs, _ = collect(env, observer, nets, runner.params, runner.norm, k_roll, n, aux=runner.aux, mesh=mesh,
                          progress="[train] iter {}: rollout step" if progress else None,
-                         progress_index=runner.iteration + 1)
+                         progress_index=runner.iteration + 1, keep_state=cfg.value_state)
         step = _dapg if cfg.algo == "dapg" else _ppo
         params, opt_state, norm, m = step(runner, trs, k_upd)
         metrics = {**episode_metrics(trs), **m, **std_metrics(runner.params["log_std"], num_arm)}
@@ -357,4 +389,4 @@ def make_train(config: ml_collections.ConfigDict, env, observer: Observer, demos
                          deterministic=True, aux=aux, starts=starts, progress=progress)
         return trs.success[-1], trs.reward.sum(0)
 
-    return TrainFns(init, update, train, evaluate, nets, log_std0, npg_delta)
+    return TrainFns(init, update, train, evaluate, nets, log_std0, npg_delta, value_extra)
