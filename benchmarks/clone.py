@@ -107,7 +107,8 @@ def _clones(env, demos, eval_starts, settings, seeds, noises, draws, args) -> di
         out.update(encoder=encoder.source, image_size=args.image_size)
     aux = None if encoder is None else encoder.variables
     observer, _ = build_observer(env, args.feature, encoder)
-    samples = demo_inputs(env, observer, demos, aux, jax.random.PRNGKey(7))
+    samples = demo_inputs(env, observer, demos, aux, jax.random.PRNGKey(7),
+                          progress=lambda line: print(line, flush=True))
     nets = make_networks(env.action_size)
     norm = Normalizer.fit(samples.pro, samples.vis)
     run = clone_rollout(env, observer, nets, norm, eval_starts, aux)
