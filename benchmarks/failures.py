@@ -3,7 +3,8 @@
   python benchmarks/failures.py runs/grasp_state_dapg --episodes 16
   python benchmarks/failures.py RUN --objects ../shared/objects/grab --episodes 8 --out failures_grab.json
 
-The episodes are eval.py's (same seed, same placements, the run's first seed's policy, its mean action); marginal
+The episodes are eval.py's (same seed, same placements, the run's first seed's policy, its mean action; with
+--stochastic its sampled actions, on the same placements and pixel samples); marginal
 episodes can still come out otherwise than in eval.py's table, whose program differs in floating-point order.
 Every episode gets the first outcome that fits:
   success       the task's criterion (object within success_radius of its target for success_steps steps)
@@ -57,15 +58,23 @@ def outcomes(metrics: dict, success: np.ndarray) -> dict:
                 restarts=np.asarray(metrics["physics_reset"]).sum(0))
 
 
-def main(argv=None) -> dict:
-    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+def add_episode_flags(p: argparse.ArgumentParser) -> None:
+    """The flags of ``rollout``: the run, its objects, episodes per object, seed, checkpoint, noise."""
     p.add_argument("run", help="run directory written by train.py (a grasp task)")
     add_object_flags(p)
     p.add_argument("--episodes", type=int, default=16, help="episodes per object")
     p.add_argument("--seed", type=int, default=100, help="eval.py's --seed")
     p.add_argument("--iteration", type=int, default=None, help="that checkpoint (default: the latest)")
-    p.add_argument("--out", default=None, help="JSON output (default: RUN/failures_<objects>.json)")
-    args = p.parse_args(argv)
+    p.add_argument("--stochastic", action="store_true",
+                   help="sample the policy's actions (its mean plus its own noise, as in training) instead of "
+                        "taking the mean: what the noise alone changes on the same placements")
+    p.add_argument("--encoder_dtype", choices=("float32", "bfloat16"), default=None,
+                   help="the encoder's precision (default: the run's own, else the backend's)")
+
+
+def rollout(p: argparse.ArgumentParser, args: argparse.Namespace, keep_state: bool = False):
+    """eval.py's episodes of ``args`` (add_episode_flags): (loaded run, object names, object ids (B,),
+    Transition (T, B, ...)); keep_state also records the env's true state (``Transition.priv``)."""
     run = Path(args.run)
     if not (run / "config.json").is_file():
         p.error(f"{run}: not a run directory (no config.json)")
@@ -74,8 +83,9 @@ def main(argv=None) -> dict:
     check_object_flags(p, args)
     if not ck.saved_steps(run):
         raise SystemExit(f"{run}: no checkpoint yet")
-    overrides = object_overrides(args.objects, args.object_names)
-    loaded = load_run(run, overrides, log=lambda m: print(f"[failures] {m}"), iteration=args.iteration)
+    overrides = {**(object_overrides(args.objects, args.object_names) or {}),
+                 **({"encoder_dtype": args.encoder_dtype} if args.encoder_dtype else {})}
+    loaded = load_run(run, overrides, log=lambda m: print(f"[{p.prog}] {m}"), iteration=args.iteration)
     env, observer, fns, aux, config = loaded["env"], loaded["observer"], loaded["fns"], loaded["aux"], loaded["config"]
     if not hasattr(env, "bank"):
         raise SystemExit(f"{run}: a {config['task']} run; the outcomes are those of the grasp tasks")
@@ -84,10 +94,19 @@ def main(argv=None) -> dict:
     ids = jnp.repeat(jnp.arange(len(names)), args.episodes)
     key = jax.random.split(jax.random.PRNGKey(args.seed), len(config["seeds"]))[0]  # eval.py's first seed
     roll = jax.jit(lambda params, norm: collect(env, observer, fns.nets, params, norm, key, ids.shape[0], ids,
-                                                deterministic=True, aux=aux)[0])
-    trs = roll(r0.params, r0.norm)
+                                                deterministic=not args.stochastic, aux=aux,
+                                                keep_state=keep_state)[0])
+    return loaded, names, np.asarray(ids), roll(r0.params, r0.norm)
+
+
+def main(argv=None) -> dict:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    add_episode_flags(p)
+    p.add_argument("--out", default=None, help="JSON output (default: RUN/failures_<objects>.json)")
+    args = p.parse_args(argv)
+    loaded, names, obj, trs = rollout(p, args)
+    env, config, run = loaded["env"], loaded["config"], Path(args.run)
     ep = outcomes(trs.metrics, np.asarray(trs.success[-1]))
-    obj = np.asarray(ids)
     rows = []
     for i, n in enumerate(names):
         m = obj == i
@@ -103,7 +122,8 @@ def main(argv=None) -> dict:
                    first_near=int(ep["first_near"][b]), near_steps=int(ep["near_steps"][b]))
               for b in np.flatnonzero(ep["outcome"] != "success")]
     result = dict(device=_common.device_info(), run=str(run), iteration=loaded["iteration"],
-                  feature=config["feature"], episodes=args.episodes, seed=args.seed, horizon=env.horizon,
+                  feature=config["feature"], episodes=args.episodes, seed=args.seed,
+                  stochastic=args.stochastic, horizon=env.horizon,
                   success_steps=int(env.config.success_steps), lifted_m=LIFTED, total=total, objects=rows,
                   failed=failed)
     name = Path(args.objects).name if args.objects else "train_objects"

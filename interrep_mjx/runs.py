@@ -183,7 +183,8 @@ def check_config(config: dict) -> None:
 
 def run_encoder(config: dict, log=lambda m: None):
     """The frozen encoder (``vision.Encoder``) of a run config (encoder, encoder_kind, image_size), in the
-    precision of the backend (bf16 on a GPU, fp32 on the CPU), said in one log line; None for a feature
+    precision of its encoder_dtype where given ("float32" or "bfloat16", e.g. an evaluation's override),
+    else the backend's (bf16 on a GPU, fp32 on the CPU), said in one log line; None for a feature
     without vision."""
     import jax.numpy as jnp
 
@@ -194,7 +195,7 @@ def run_encoder(config: dict, log=lambda m: None):
         return None
     gpu = gpu_expected()
     weights = None if config["encoder"] == "random" else config["encoder"]
-    dtype = jnp.bfloat16 if gpu else jnp.float32
+    dtype = jnp.dtype(config.get("encoder_dtype") or ("bfloat16" if gpu else "float32"))
     encoder = make_encoder(config["encoder_kind"], weights, dtype=dtype,
                            attention="cudnn" if gpu and config["encoder_kind"] == "vit_s16" else None,
                            image_size=config["image_size"])

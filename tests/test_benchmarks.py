@@ -1,5 +1,5 @@
 """The benchmark scripts' own arithmetic: the physics profile's trace reading and latency fit, the
-physics settings they compare, and the merging of protocol chunks into the repo."""
+physics settings they compare, the merging of protocol chunks into the repo, and the probes' fit."""
 
 import contextlib
 import importlib
@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 
 BENCHMARKS = str(Path(__file__).resolve().parents[1] / "benchmarks")
-_SCRIPT_MODULES = ("_common", "physics", "profile_physics", "protocol_chunk")  # examples/ has a _common too
+_SCRIPT_MODULES = ("_common", "physics", "profile_physics", "protocol_chunk", "failures", "probe")  # examples/ has a _common too
 
 
 @contextlib.contextmanager
@@ -166,3 +166,20 @@ def test_table1_chunk_keeps_demos_apart_and_refuses_to_go_back(pc, tmp_path):
     assert "=== chunk 2 (" in (dest / "table1.log").read_text()
     with pytest.raises(SystemExit, match="refusing to go back"):
         pc.take_table1_chunk(_table1_chunk(tmp_path / "c3", dict(interrep=60), demos=False), dest)
+
+
+def test_probe_ridge_recovers_a_linear_offset_and_scores_noise_as_no_information():
+    """probe.py's ridge fit, on held-out samples: an offset that is a linear function of the inputs is
+    read back to its noise (R^2 ~ 1, RMS ~ the noise), one that is independent of them scores R^2 ~ 0."""
+    import numpy as np
+    with _benchmark_script("probe") as probe:
+        rng = np.random.default_rng(0)
+        x = rng.normal(size=(4000, 20)) * rng.uniform(0.01, 10, 20)       # inputs of very unlike scales
+        w = rng.normal(size=(20, 3)) / np.std(x, 0)[:, None] * 0.02       # offsets of ~2-5 cm
+        y = x @ w + 0.1 + 0.002 * rng.normal(size=(4000, 3))              # 2 mm of noise
+        model = probe._ridge(x[:2000], y[:2000], 1e-6)
+        good = probe._scores(y[2000:], probe._predict(model, x[2000:]))
+        assert all(r > 0.99 for r in good["r2"]) and all(0.15 < e < 0.25 for e in good["rms_cm"])
+        noise = rng.normal(size=(4000, 3)) * 0.03
+        bad = probe._scores(noise[2000:], probe._predict(probe._ridge(x[:2000], noise[:2000], 1.0), x[2000:]))
+        assert all(abs(r) < 0.02 for r in bad["r2"]) and all(2.8 < e < 3.2 for e in bad["spread_cm"])

@@ -215,3 +215,19 @@ def test_default_weights_are_the_users_pretraining_else_the_shipped_ones_at_thei
     assert make_encoder("vit_s16", image_size=32).source == str(tmp_path / "own")  # the user's own come first
     assert make_encoder("resnet50", image_size=32).source == "random init"
     assert "no pretrained resnet50 weights; using RANDOM" in capsys.readouterr().err
+
+
+def test_a_runs_encoder_takes_its_configs_precision_else_the_backends():
+    """runs.run_encoder: the CPU's float32 by default; a config's encoder_dtype (an evaluation in the
+    precision a GPU run was trained in) wins: the same weights' tokens then differ by bf16's rounding."""
+    from interrep_mjx.runs import run_encoder
+    config = dict(feature="interrep", encoder="random", encoder_kind="vit_s16", image_size=32)
+    lines = []
+    fp32 = run_encoder(config, lines.append)
+    assert fp32.module.dtype == jnp.float32 and "float32" in lines[-1]
+    bf16 = run_encoder({**config, "encoder_dtype": "bfloat16"}, lines.append)
+    assert bf16.module.dtype == jnp.bfloat16 and "bfloat16" in lines[-1]
+    x = jnp.asarray(_images(2, size=32))
+    want, got = np.asarray(fp32(x), np.float32), np.asarray(bf16(x), np.float32)
+    assert 0 < np.sqrt(((got - want) ** 2).mean() / (want ** 2).mean()) < 0.05
+    assert run_encoder({**config, "feature": "proprio"}) is None
