@@ -9,7 +9,8 @@ tick (each ``render_every``-th step, when the visual feature is fresh), the poli
 f_vis (V,) and the true state: the object's offset from its target (target - object, m) and from the
 palm (object - palm site, m). ``fit`` fits ridge regressions from the inputs to those
 offsets on the first file's episodes (the ridge weight chosen on a half of them) and reports the held-out
-RMS error [cm] and R^2 on the second file's, for f_pro alone, f_vis alone and both, split into the steps
+RMS error [cm] and R^2 on the second file's, for f_pro alone, f_vis alone and both, one probe per phase: all
+ticks, the first START_TICKS (the hand still far: does the feature see where the object is?), the ticks
 before the object is lifted (< 2 cm up) and after. A linear probe is what the policy's frozen FC128
 projection of f_vis can keep at best; the success shell is 3 cm.
 """
@@ -29,6 +30,7 @@ from failures import LIFTED, add_episode_flags, rollout
 INPUTS = {"f_pro": ("pro",), "f_vis": ("vis",), "f_pro + f_vis": ("pro", "vis")}
 TARGETS = {"target - object": "to_target", "object - palm": "to_hand"}
 RIDGE = (1e-3, 1e-2, 1e-1, 1.0, 10.0, 100.0, 1e3)  # x the sample count
+START_TICKS = 3  # the "start" phase: the first render ticks, the hand still far (where is the object?)
 
 
 def collect(argv: list[str]) -> dict:
@@ -87,23 +89,31 @@ def fit(argv: list[str]) -> dict:
     args = p.parse_args(argv)
     tr, te = np.load(args.train), np.load(args.test)
     half = tr["pro"].shape[1] // 2  # episodes of the train file: the ridge weight is chosen on its second half
-    sub = lambda z, sl: {k: z[k][:, sl] for k in ("pro", "vis", "to_target", "to_hand", "lifted")}
-    fit_a, fit_b = sub(tr, slice(0, half)), sub(tr, slice(half, None))
     result = dict(device=_common.device_info(), train=args.train, test=args.test, feature=str(tr["feature"]),
                   iteration=int(tr["iteration"]), train_success=float(tr["success"].mean()),
                   test_success=float(te["success"].mean()), probes={})
-    phase = {"all": np.ones(te["lifted"].size, bool), "before lift": ~te["lifted"].ravel(),
-             "lifted": te["lifted"].ravel()}
+    phases = {"all": lambda lifted: np.ones_like(lifted),        # each: lifted (K, B) -> the ticks it takes
+              "start": lambda lifted: np.arange(len(lifted))[:, None] < START_TICKS + 0 * lifted,
+              "before lift": lambda lifted: ~lifted, "lifted": lambda lifted: lifted}
+    phase = list(phases)
     for tname, tkey in TARGETS.items():
         for iname, keys in INPUTS.items():
-            y_a, y_b = (_flat(z, (tkey,)) for z in (fit_a, fit_b))
-            x_a, x_b = (_flat(z, keys) for z in (fit_a, fit_b))
-            err = {lam: ((_predict(_ridge(x_a, y_a, lam), x_b) - y_b) ** 2).mean() for lam in RIDGE}
-            lam = min(err, key=err.get)
-            model = _ridge(_flat(tr, keys), _flat(tr, (tkey,)), lam)
-            y, pred = _flat(te, (tkey,)), _predict(model, _flat(te, keys))
-            result["probes"][f"{tname} | {iname}"] = dict(ridge=lam, **{
-                ph: dict(samples=int(m.sum()), **_scores(y[m], pred[m])) for ph, m in phase.items() if m.any()})
+            probe = result["probes"][f"{tname} | {iname}"] = {}
+            for ph, select in phases.items():  # one probe per phase, fitted on that phase's ticks alone
+                rows = lambda z, sl=slice(None): select(z["lifted"][:, sl]).ravel()
+                part = lambda z, k, sl=slice(None): _flat({k: z[k][:, sl]}, (k,))
+                xy = lambda z, sl=slice(None): ([part(z, k, sl) for k in keys], part(z, tkey, sl), rows(z, sl))
+                (xa, ya, ma), (xb, yb, mb) = xy(tr, slice(0, half)), xy(tr, slice(half, None))
+                xa, xb = np.concatenate(xa, -1)[ma], np.concatenate(xb, -1)[mb]
+                xs, y, m = xy(te)
+                if min(ma.sum(), mb.sum(), m.sum()) < 10:
+                    continue
+                err = {lam: ((_predict(_ridge(xa, ya[ma], lam), xb) - yb[mb]) ** 2).mean() for lam in RIDGE}
+                lam = min(err, key=err.get)
+                xt, yt, mt = xy(tr)
+                model = _ridge(np.concatenate(xt, -1)[mt], yt[mt], lam)
+                pred = _predict(model, np.concatenate(xs, -1)[m])
+                probe[ph] = dict(ridge=lam, samples=int(m.sum()), **_scores(y[m], pred))
     print("| offset | inputs | " + " | ".join(f"{ph}: RMS x/y/z [cm] (R^2 x/y/z)" for ph in phase) + " |")
     print("|---|---|" + "---|" * len(phase))
     for name, r in result["probes"].items():
