@@ -1,7 +1,7 @@
 """What a grasp policy's inputs tell about where the object is: linear probes on its own episodes.
 
-  python benchmarks/probe.py collect RUN --episodes 8 --seed 500 --stochastic --out a.npz
-  python benchmarks/probe.py collect RUN --episodes 8 --seed 600 --stochastic --out b.npz
+  python benchmarks/probe.py collect RUN --episodes 8 --seed 500 --out a.npz
+  python benchmarks/probe.py collect RUN --episodes 8 --seed 600 --out b.npz
   python benchmarks/probe.py fit a.npz b.npz --out probe.json
 
 ``collect`` runs eval.py's episodes of a trained grasp run (failures.py's flags) and keeps, at every render
@@ -93,37 +93,38 @@ def fit(argv: list[str]) -> dict:
                   iteration=int(tr["iteration"]), train_success=float(tr["success"].mean()),
                   test_success=float(te["success"].mean()), probes={})
     phases = {"all": lambda lifted: np.ones_like(lifted),        # each: lifted (K, B) -> the ticks it takes
-              "start": lambda lifted: np.arange(len(lifted))[:, None] < START_TICKS + 0 * lifted,
+              "start": lambda lifted: np.broadcast_to((np.arange(len(lifted)) < START_TICKS)[:, None], lifted.shape),
               "before lift": lambda lifted: ~lifted, "lifted": lambda lifted: lifted}
-    phase = list(phases)
+
+    def split(z, keys: tuple[str, ...], tkey: str, sl: slice = slice(None)):
+        """(inputs (N, D), offsets (N, 3), lifted (K, B')) of a collect file's episodes sl."""
+        sub = {k: z[k][:, sl] for k in (*keys, tkey, "lifted")}
+        return _flat(sub, keys), _flat(sub, (tkey,)), sub["lifted"]
+
     for tname, tkey in TARGETS.items():
         for iname, keys in INPUTS.items():
+            sets = [split(tr, keys, tkey, slice(0, half)), split(tr, keys, tkey, slice(half, None)),
+                    split(tr, keys, tkey), split(te, keys, tkey)]  # ridge fit, its validation, final fit, test
             probe = result["probes"][f"{tname} | {iname}"] = {}
             for ph, select in phases.items():  # one probe per phase, fitted on that phase's ticks alone
-                rows = lambda z, sl=slice(None): select(z["lifted"][:, sl]).ravel()
-                part = lambda z, k, sl=slice(None): _flat({k: z[k][:, sl]}, (k,))
-                xy = lambda z, sl=slice(None): ([part(z, k, sl) for k in keys], part(z, tkey, sl), rows(z, sl))
-                (xa, ya, ma), (xb, yb, mb) = xy(tr, slice(0, half)), xy(tr, slice(half, None))
-                xa, xb = np.concatenate(xa, -1)[ma], np.concatenate(xb, -1)[mb]
-                xs, y, m = xy(te)
-                if min(ma.sum(), mb.sum(), m.sum()) < 10:
+                (xa, ya), (xb, yb), (xt, yt), (xs, ys) = [(x[m], y[m]) for x, y, lifted in sets
+                                                          for m in [select(lifted).ravel()]]
+                if min(len(xa), len(xb), len(xs)) < 10:
                     continue
-                err = {lam: ((_predict(_ridge(xa, ya[ma], lam), xb) - yb[mb]) ** 2).mean() for lam in RIDGE}
+                err = {lam: ((_predict(_ridge(xa, ya, lam), xb) - yb) ** 2).mean() for lam in RIDGE}
                 lam = min(err, key=err.get)
-                xt, yt, mt = xy(tr)
-                model = _ridge(np.concatenate(xt, -1)[mt], yt[mt], lam)
-                pred = _predict(model, np.concatenate(xs, -1)[m])
-                probe[ph] = dict(ridge=lam, samples=int(m.sum()), **_scores(y[m], pred))
-    print("| offset | inputs | " + " | ".join(f"{ph}: RMS x/y/z [cm] (R^2 x/y/z)" for ph in phase) + " |")
-    print("|---|---|" + "---|" * len(phase))
+                pred = _predict(_ridge(xt, yt, lam), xs)
+                probe[ph] = dict(ridge=lam, samples=len(xs), **_scores(ys, pred))
+    print("| offset | inputs | " + " | ".join(f"{ph}: RMS x/y/z [cm] (R^2 x/y/z)" for ph in phases) + " |")
+    print("|---|---|" + "---|" * len(phases))
     for name, r in result["probes"].items():
         cells = [f"{'/'.join(f'{v:.1f}' for v in r[ph]['rms_cm'])} ({'/'.join(f'{v:.2f}' for v in r[ph]['r2'])})"
-                 if ph in r else "-" for ph in phase]
+                 if ph in r else "-" for ph in phases]
         print(f"| {name} | " + " | ".join(cells) + " |")
     for t in TARGETS:
         r = result["probes"][f"{t} | f_pro"]
         print(f"spread (std x/y/z) of the held-out {t} [cm]: " +
-              ", ".join(f"{ph} {'/'.join(f'{v:.1f}' for v in r[ph]['spread_cm'])}" for ph in phase if ph in r))
+              ", ".join(f"{ph} {'/'.join(f'{v:.1f}' for v in r[ph]['spread_cm'])}" for ph in phases if ph in r))
     if args.out:
         Path(args.out).write_text(json.dumps(result, indent=2))
         print(f"wrote {args.out}")
