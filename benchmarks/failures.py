@@ -69,7 +69,7 @@ def add_episode_flags(p: argparse.ArgumentParser) -> None:
                    help="sample the policy's actions (its mean plus its own noise, as in training) instead of "
                         "taking the mean: what the noise alone changes on the same placements")
     p.add_argument("--encoder_dtype", choices=("float32", "bfloat16"), default=None,
-                   help="the encoder's precision (default: the run's own, else the backend's)")
+                   help="the encoder's precision (default: the backend's, bf16 on a GPU and fp32 on a CPU)")
 
 
 def rollout(p: argparse.ArgumentParser, args: argparse.Namespace, keep_state: bool = False):

@@ -12,7 +12,8 @@ from pathlib import Path
 import pytest
 
 BENCHMARKS = str(Path(__file__).resolve().parents[1] / "benchmarks")
-_SCRIPT_MODULES = ("_common", "physics", "profile_physics", "protocol_chunk", "failures", "probe")  # examples/ has a _common too
+# examples/ has a _common too
+_SCRIPT_MODULES = ("_common", "physics", "profile_physics", "protocol_chunk", "failures", "probe")
 
 
 @contextlib.contextmanager
