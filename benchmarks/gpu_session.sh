@@ -249,15 +249,17 @@ table1)
   INTERREP_MJX_JAX_CACHE=$PWD/.gpu_live/jax timeout "${T:-360}" python -m interrep_mjx.experiments.table1 \
      --objects "${T1_OBJECTS:-.grab}" --encoder "$enc" --out "$work" --max_minutes "${T1_MIN:-5}" \
      "${teacher[@]}" ${T1_FLAGS:-} 2>&1 | quiet | tee "$OUT/table1.log"
-  # every method's directory less its older checkpoints (a resume reads the latest) and, once a run is finished
-  # and evaluated (or the expert's demos are made), less all of them; demo files once, when new
+  # every method's directory less its older checkpoints (a resume reads the latest; 0, the clone, is evaluated
+  # beside the last) and, once a run is finished and evaluated (or the expert's demos are made), less all of them;
+  # demo files once, when new
   finished=" $(python -c "from interrep_mjx.experiments.table1 import finished_runs; print(*finished_runs('$work'))") "
   keep=(); for f in "$work"/*; do
     name=${f#"$work"/}
     [[ "$tracked" == *" $name "* ]] && continue
     if [ -d "$f/checkpoints" ]; then
-      latest=; [[ "$finished" == *" $name "* ]] || latest=$(ls "$f/checkpoints" | grep -E '^[0-9]+$' | sort -n | tail -n 1)
-      keep+=($(cd "$work" && ls -d "$name"/* | grep -v "^$name/checkpoints$") ${latest:+"$name/checkpoints/$latest"})
+      ckpts=(); [[ "$finished" == *" $name "* ]] \
+        || ckpts=($(ls "$f/checkpoints" | grep -E '^[0-9]+$' | sort -n | sed -n '1{/^0$/p};$p' | sort -un))
+      keep+=($(cd "$work" && ls -d "$name"/* | grep -v "^$name/checkpoints$") "${ckpts[@]/#/$name/checkpoints/}")
     else
       keep+=("$name")
     fi

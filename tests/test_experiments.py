@@ -56,16 +56,24 @@ def test_table1_runs_evaluates_and_resumes(tmp_path, demos, capsys):
     assert 0.0 <= cell["mean"] <= 100.0
     ev = json.loads((tmp_path / "t1" / "proprio" / "eval_grab_test.json").read_text())
     assert [r["object"] for r in ev["objects"]] == ["cylinder_small"] and ev["seeds"] == [0, 1]
-    # the clone's checkpoint (0) outlives the run's; eval.py --iteration 0 evaluates it beside the last
+    # the clone's checkpoint (0) outlives the run's; the driver evaluated it beside the last (eval.py
+    # --extra_iterations 0, the same compiled rollout) in place of train.py's closed-loop check at iteration 0
     run = tmp_path / "t1" / "proprio"
-    assert saved_steps(run) == [0, 1, 2]
-    clone = eval_cli.main([str(run), "--episodes", "1", "--iteration", "0", "--name", "train"])
-    assert clone["iteration"] == 0 and (run / "eval_train_iter0.json").is_file()
-    with pytest.raises(SystemExit) as refused:
-        eval_cli.main([str(run), "--episodes", "1", "--iteration", "5"])
-    assert refused.value.code == 1 and "--iteration 5: " in capsys.readouterr().err
+    assert saved_steps(run) == [0, 1, 2] and "bc/success_demo_starts" not in read_metrics(run)[0]
+    assert "bc/loss_last" in read_metrics(run)[0]
+    clone_eval = json.loads((run / "eval_grab_test_iter0.json").read_text())
+    assert clone_eval["iteration"] == 0 and result["clones"]["proprio"]["grab_test"]["mean"] == clone_eval["mean"]
+    # ... as eval.py --iteration 0 alone evaluates it: the same placements, the same outcome per object
+    clone = eval_cli.main([str(run), "--objects", str(folder), "--object-names", "cylinder_small", "--episodes", "2",
+                           "--iteration", "0", "--name", "alone"])
+    assert clone["iteration"] == 0 and (run / "eval_alone_iter0.json").is_file()
+    assert [o["success"] for o in clone["objects"]] == [o["success"] for o in clone_eval["objects"]]
+    for flag in ("--iteration", "--extra_iterations"):
+        with pytest.raises(SystemExit) as refused:
+            eval_cli.main([str(run), "--episodes", "1", flag, "5"])
+        assert refused.value.code == 1 and f"{flag} 5: " in capsys.readouterr().err
     md = (tmp_path / "t1" / "table1.md").read_text()
-    assert "| proprio |" in md and "25.0 / 23.6" in md
+    assert "| proprio |" in md and "25.0 / 23.6" in md and "Their BC clones (checkpoint 0" in md
     # and per test object, to read the failures by
     assert list(result["per_object"]["proprio"]["grab_test"]) == ["cylinder_small"]
     assert "Per object, grab_test" in md and "| cylinder_small | " in md
@@ -78,7 +86,7 @@ def test_table1_runs_evaluates_and_resumes(tmp_path, demos, capsys):
     # a second call finds everything done and rebuilds the same table without training again
     mtime = (tmp_path / "t1" / "proprio" / "metrics.jsonl").stat().st_mtime
     again = table1.main(argv)
-    assert again["methods"] == result["methods"] and again["calls"] == 2
+    assert again["methods"] == result["methods"] and again["clones"] == result["clones"] and again["calls"] == 2
     calls = json.loads((tmp_path / "t1" / "calls.json").read_text())
     assert [c["complete"] for c in calls] == [True, True] and again["minutes_by_device"]["cpu"] >= calls[0]["minutes"]
     assert (tmp_path / "t1" / "proprio" / "metrics.jsonl").stat().st_mtime == mtime

@@ -28,6 +28,9 @@ def parse_args(argv=None):
     p.add_argument("--iteration", type=int, default=None,
                    help="evaluate this checkpoint (0: the BC clone, kept by every run that cloned demos; "
                         "default: the latest)")
+    p.add_argument("--extra_iterations", default="", metavar="N[,M...]",
+                   help="also evaluate these checkpoints (e.g. 0: the clone) on the same placements with the same "
+                        "compiled rollout; each writes eval_<name>_iter<N>.json; the result's 'extra' lists them")
     p.add_argument("--gif", default=None, help="also write a GIF of one rollout per object")
     p.add_argument("--name", default=None, help="name of the evaluation (default: the objects folder)")
     add_debug_flag(p)
@@ -37,6 +40,10 @@ def parse_args(argv=None):
     check_object_flags(p, args)
     if args.episodes < 1:
         p.error("--episodes must be >= 1")
+    try:
+        args.extra = [int(i) for i in args.extra_iterations.split(",") if i.strip()]
+    except ValueError:
+        p.error(f"--extra_iterations: a comma list of checkpoint numbers, not {args.extra_iterations!r}")
     if args.gif and not Path(args.gif).resolve().parent.is_dir():
         p.error(f"--gif: no such folder: {Path(args.gif).parent}")
     return args
@@ -79,38 +86,53 @@ def _evaluate(argv: list[str]) -> dict:
     steps = ck.saved_steps(run)
     if not steps:
         raise SystemExit(f"{run}: no checkpoint yet (it is saved at the end of the run's first chunk)")
-    if args.iteration is not None and args.iteration not in steps:
-        raise SystemExit(f"--iteration {args.iteration}: {run} holds checkpoints {steps}")
+    for it in ([] if args.iteration is None else [args.iteration]) + args.extra:
+        if it not in steps:
+            flag = "--iteration" if it == args.iteration else "--extra_iterations"
+            raise SystemExit(f"{flag} {it}: {run} holds checkpoints {steps}")
     overrides = object_overrides(args.objects, args.object_names)
     loaded = load_run(run, overrides, log=lambda m: print(f"[eval] {m}"), iteration=args.iteration)
     config, env, observer, fns = loaded["config"], loaded["env"], loaded["observer"], loaded["fns"]
-    runners, aux, step = loaded["runners"], loaded["aux"], loaded["iteration"]
+    runners, aux = loaded["runners"], loaded["aux"]
     names = list(env.bank.names) if hasattr(env, "bank") else ["point"]
     ids = jnp.repeat(jnp.arange(len(names)), args.episodes)
     evaluate = jax.jit(jax.vmap(lambda r, k: fns.evaluate(r.params, r.norm, k, ids, aux)))
     keys = jax.random.split(jax.random.PRNGKey(args.seed), len(config["seeds"]))
-    success, ret = map(np.asarray, evaluate(runners, keys))                 # (seeds, O * E)
-    per_obj = success.reshape(len(config["seeds"]), len(names), args.episodes).mean(-1)  # (seeds, O)
+    name = args.name or (Path(args.objects).name if args.objects else "train_objects")
+    result = write_result(run, name + ("" if args.iteration is None else f"_iter{args.iteration}"), config,
+                          loaded["iteration"], names, args.episodes, np.asarray(evaluate(runners, keys)[0]))
+    extra = []
+    for it in args.extra:  # the same placements (keys) through the same compiled rollout
+        _, other = ck.restore_state(run, runners, it)
+        extra.append(write_result(run, f"{name}_iter{it}", config, it, names, args.episodes,
+                                  np.asarray(evaluate(other, keys)[0])))
+    result["extra"] = extra
+    if args.gif:
+        write_gif(env, fns, runners, aux, names, Path(args.gif), observer)
+    return result
+
+
+def write_result(run: Path, name: str, config: dict, step: int, names: list[str], episodes: int,
+                 success) -> dict:
+    """The result of one checkpoint's evaluation (success: (seeds, objects * episodes) of 0/1), written to
+    <run>/eval_<name>.json and .md and printed."""
+    per_obj = success.reshape(len(config["seeds"]), len(names), episodes).mean(-1)  # (seeds, O)
     rows = []
     for i, n in enumerate(names):
-        m, h = interval95(100 * per_obj[:, i], args.episodes)
+        m, h = interval95(100 * per_obj[:, i], episodes)
         rows.append(dict(object=n, success=m, ci95=h))
-    mean, half = interval95(100 * per_obj.mean(1), args.episodes * len(names))
-    name = args.name or (Path(args.objects).name if args.objects else "train_objects")
-    name += "" if args.iteration is None else f"_iter{args.iteration}"
+    mean, half = interval95(100 * per_obj.mean(1), episodes * len(names))
     result = dict(run=str(run), iteration=step, feature=config["feature"], algo=config["algo"],
-                  seeds=config["seeds"], episodes=args.episodes, objects=rows, mean=mean, ci95=half)
+                  seeds=config["seeds"], episodes=episodes, objects=rows, mean=mean, ci95=half)
     (run / f"eval_{name}.json").write_text(json.dumps(result, indent=2))
     md = ["| object | success (%) |", "|---|---|"]
     md += [f"| {r['object']} | {r['success']:.1f} ± {r['ci95']:.1f} |" for r in rows]
     md += [f"| **mean** | **{mean:.1f} ± {half:.1f}** |"]
     (run / f"eval_{name}.md").write_text(
         f"{config['feature']} / {config['algo']}, iteration {step}, seeds {config['seeds']}, "
-        f"{args.episodes} episodes per object and seed\n\n" + "\n".join(md) + "\n")
+        f"{episodes} episodes per object and seed\n\n" + "\n".join(md) + "\n")
     print("\n".join(md))
     print(f"wrote {run / f'eval_{name}.json'} and .md")
-    if args.gif:
-        write_gif(env, fns, runners, aux, names, Path(args.gif), observer)
     return result
 
 

@@ -113,6 +113,9 @@ def parse_args(argv=None) -> argparse.Namespace:
     p.add_argument("--bc_weight_decay", type=float, default=0.0, help="BC: AdamW's weight decay (0: Adam)")
     p.add_argument("--bc_vis_noise", type=float, default=0.0,
                    help="BC: Gaussian noise on f_vis, in the normaliser's stds (0: none)")
+    p.add_argument("--no_bc_check", action="store_true",
+                   help="skip the clone's closed-loop check at iteration 0 (bc/success_*; a separately compiled "
+                        "rollout: minutes on a GPU); eval.py --iteration 0 measures the clone instead")
     p.add_argument("--set", action="append", default=[], metavar="env.KEY=VALUE|train.KEY=VALUE",
                    help="override one entry of the env's or the trainer's config (repeatable), e.g. "
                         "--set env.dist_clip=0.5 --set train.npg_delta=0.1; recorded in the run")
@@ -344,8 +347,8 @@ def _start(args, primary: bool, log) -> Started:
         log(f"started from {args.init_run} at its iteration {start} (policy, value, normaliser, optimiser)")
     # iteration 0: the clone, closed loop; a call stopped during that check left checkpoint 0 and row 0 without it
     row0 = next((r for r in ck.read_metrics(run_dir) if r["iteration"] == 0), {}) if resume else {}
-    check_clone = (not forked and demos is not None and demos.starts is not None and start == 0
-                   and "bc/success_demo_starts" not in row0)
+    check_clone = (not forked and not args.no_bc_check and demos is not None and demos.starts is not None
+                   and start == 0 and "bc/success_demo_starts" not in row0)
     row0 = {"iteration": 0, **row0, **bc_loss}
     if primary:
         ck.write_config(run_dir, config)

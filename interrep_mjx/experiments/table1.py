@@ -18,6 +18,8 @@ more iterations on the training objects, instead of from the clone of the synthe
 stop once <out>/demos_expert.npz is there (a chunk that needs no encoder).
 Every stage is resumable: finished runs and evaluations are skipped, unfinished ones continue from their
 checkpoints.
+Each method's final checkpoint and its BC clone (checkpoint 0) are evaluated on the same held-out placements by
+one compiled rollout (eval.py --extra_iterations 0); its runs skip train.py's own check of the clone.
 Writes <out>/table1.{json,md} (mean and 95 % interval over seeds, the wall time of every call by device, from
 <out>/calls.json) and <out>/curves.png.
 """
@@ -184,7 +186,7 @@ def _run_table(args, t0: float) -> dict:
     stages got as far as the table)."""
     left = lambda: None if args.max_minutes is None else args.max_minutes - (time.time() - t0) / 60
     from interrep_mjx.cli import evaluate
-    from interrep_mjx.rl.checkpoint import plot_curves, read_metrics
+    from interrep_mjx.rl.checkpoint import plot_curves, read_metrics, saved_steps
 
     train_names, test_names = split_objects(args.objects, parse_names(args.test_names))
     args.out.mkdir(parents=True, exist_ok=True)
@@ -209,7 +211,7 @@ def _run_table(args, t0: float) -> dict:
         print(f"[table1] --expert_only: the expert's demos are in {demos}; run without it for the methods")
         return dict(complete=False, stage="expert_only")
     evals = [("grab_test", str(args.objects), test_names)] + ([] if args.no_second_set else [("procedural", EMBEDDED, None)])
-    table = {}
+    table, clones = {}, {}  # per method and object set: the final checkpoint's evaluation, the clone's
     for name, feature, kind in method_list(args):
         run = args.out / name
         if iterations_done(run) < args.iters:
@@ -218,23 +220,28 @@ def _run_table(args, t0: float) -> dict:
             restart_if_other_encoder(run, args.encoder)
             train_run(args, run, train_names, demos, left, args.iters, args.num_envs,
                       ["--feature", feature, "--encoder-kind", kind, "--encoder", args.encoder, "--seeds", args.seeds,
-                       "--image_size", str(args.image_size)] + [f for kv in args.set for f in ("--set", kv)])
+                       "--image_size", str(args.image_size), "--no_bc_check"]
+                      + [f for kv in args.set for f in ("--set", kv)])
         if iterations_done(run) < args.iters:
             print(f"[table1] {name}: {iterations_done(run)}/{args.iters} iterations; run again to continue")
             break
-        table[name] = {}
+        table[name], clones[name] = {}, {}
         for set_name, folder, names in evals:
             path = run / f"eval_{set_name}.json"
             saved = json.loads(path.read_text()) if path.is_file() else None
-            if saved is not None and saved["iteration"] >= args.iters:
-                table[name][set_name] = saved
-                continue
-            if out_of_time(left, f"evaluating {name} on {set_name}"):
-                break
-            flags = [str(run), "--objects", folder, "--episodes", str(args.episodes), "--name", set_name]
-            table[name][set_name] = evaluate.main(flags + (["--object-names", ",".join(names)] if names else []))
+            if saved is None or saved["iteration"] < args.iters:
+                if out_of_time(left, f"evaluating {name} on {set_name}"):
+                    break
+                # the clone (checkpoint 0, where the run kept it) on the same placements, in the same program
+                flags = [str(run), "--objects", folder, "--episodes", str(args.episodes), "--name", set_name]
+                flags += ["--extra_iterations", "0"] if 0 in saved_steps(run) else []
+                saved = evaluate.main(flags + (["--object-names", ",".join(names)] if names else []))
+            table[name][set_name] = saved
+            clone = run / f"eval_{set_name}_iter0.json"
+            if clone.is_file():
+                clones[name][set_name] = json.loads(clone.read_text())
         if len(table[name]) < len(evals):
-            del table[name]
+            del table[name], clones[name]
             break
     plot_curves(args.out, {name: read_metrics(args.out / name) for name, _, _ in method_list(args)
                            if (args.out / name / "metrics.jsonl").is_file()}, args.out / "curves.png")
@@ -244,6 +251,8 @@ def _run_table(args, t0: float) -> dict:
                   seeds=seeds, iters=args.iters,
                   num_envs=args.num_envs, episodes=args.episodes, complete=len(table) == len(method_list(args)),
                   methods={n: {s: dict(mean=e["mean"], ci95=e["ci95"]) for s, e in t.items()} for n, t in table.items()},
+                  clones={n: {s: dict(mean=e["mean"], ci95=e["ci95"]) for s, e in t.items()}
+                          for n, t in clones.items() if len(t) == len(evals)},
                   per_object={n: {s: {o["object"]: o["success"] for o in e["objects"]} for s, e in t.items()}
                               for n, t in table.items()},
                   sets=[s for s, _, _ in evals])
@@ -345,14 +354,25 @@ def write_table(out: Path, result: dict, sets: list[str]) -> None:
              "", "| method | " + " | ".join(sets) + " | average | paper (GRAB / 3DNet) |",
              "|---" * (len(sets) + 3) + "|"]
     for name, per_set in result["methods"].items():
-        vals = [per_set[s]["mean"] for s in sets]
-        cells = [f"{per_set[s]['mean']:.1f} ± {per_set[s]['ci95']:.1f}" for s in sets]
         paper = PAPER.get(name)
-        lines.append(f"| {name} | " + " | ".join(cells) + f" | {sum(vals) / len(vals):.1f} | "
-                     + (f"{paper[0]:.1f} / {paper[1]:.1f}" if paper else "—") + " |")
+        paper = f"{paper[0]:.1f} / {paper[1]:.1f}" if paper else "—"
+        lines.append(f"{table_row(name, per_set, sets)} {paper} |")
+    clones = result.get("clones", {})
+    if clones:
+        lines += ["", "Their BC clones (checkpoint 0, before any DAPG iteration) on the same placements, where "
+                      "the run kept checkpoint 0 until its evaluation:", "",
+                  "| method | " + " | ".join(sets) + " | average |", "|---" * (len(sets) + 2) + "|"]
+        lines += [table_row(name, per_set, sets) for name, per_set in clones.items()]
     print("\n".join(lines))
     lines += per_object_lines(result.get("per_object", {}), sets)
     (out / "table1.md").write_text("\n".join(lines) + "\n")
+
+
+def table_row(name: str, per_set: dict, sets: list[str]) -> str:
+    """A Markdown row: the method, mean ± 95 % interval per object set, their average."""
+    vals = [per_set[s]["mean"] for s in sets]
+    cells = [f"{per_set[s]['mean']:.1f} ± {per_set[s]['ci95']:.1f}" for s in sets]
+    return f"| {name} | " + " | ".join(cells) + f" | {sum(vals) / len(vals):.1f} |"
 
 
 def per_object_lines(per_object: dict, sets: list[str]) -> list[str]:
