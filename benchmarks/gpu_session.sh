@@ -69,7 +69,8 @@
 #                starts again from BC with them). ENCODER=random skips it (a chunk
 #                with --expert_only in T1_FLAGS: the expert's demos alone; or --features proprio, which reads no
 #                encoder, until it has finished). DIR/run.tar.gz and DIR/table1.log go back into T1_DIR with
-#                `python benchmarks/protocol_chunk.py DIR --table1`
+#                `python benchmarks/protocol_chunk.py DIR --table1`. "--parallel N" in T1_FLAGS trains and evaluates
+#                N methods at once, each a process with 0.9 / N of the GPU's memory (their lines after "[method] ")
 #   worlds       the pipeline's rate by worlds per iteration: train.py for ITERS (default 3) iterations at each of
 #                WORLDS (default "1024 512") on the protocol's demos; per size DIR/train_<N>w.log, metrics_<N>w.jsonl,
 #                config_<N>w.json. Iteration 1 compiles; the rest are the steady rate

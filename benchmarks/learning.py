@@ -18,12 +18,13 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import shutil
 import subprocess
 import sys
 import time
 from pathlib import Path
+
+from interrep_mjx.platform import child_env
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -81,13 +82,6 @@ def parse_args(argv=None) -> tuple[argparse.Namespace, list[str]]:
     return args, shared
 
 
-def _child_env(i: int, n: int, mem_fraction: float) -> dict:
-    env = dict(os.environ, PYTHONUNBUFFERED="1")
-    env["XLA_PYTHON_CLIENT_MEM_FRACTION"] = f"{mem_fraction / n:.3f}"  # GPU: equal shares of its memory
-    env["INTERREP_MJX_PIN_CORE"] = str(i)                     # CPU: one core each (modulo the cores there)
-    return env
-
-
 def summarize(rows: list[dict]) -> dict:
     """BC check (iteration 0) and success per RL iteration of one run's metrics rows."""
     bc = next((r for r in rows if r["iteration"] == 0), {})
@@ -120,7 +114,7 @@ def main(argv=None) -> dict:
                *(["--resume"] if resume else ["--init_from", args.init_from] if args.init_from else [])]
         commands[name] = cmd[1:]
         log = open(out / f"{name}.log", "w")
-        env = _child_env(i, len(args.variant_list), args.mem_fraction)
+        env = child_env(i, len(args.variant_list), args.mem_fraction)
         procs[name] = (subprocess.Popen(cmd, cwd=ROOT, env=env, stdout=log, stderr=subprocess.STDOUT), log)
         print(f"[learning] started {name}: {' '.join(cmd[1:])}", flush=True)
     deadline = t0 + 60 * (args.minutes + args.grace)

@@ -71,6 +71,67 @@ def pin_cpu_if_needed() -> bool:
     return True
 
 
+def peak_memory_note() -> str:
+    """", peak device memory X GiB" of this process's first jax device, or "" where its backend keeps no such
+    count (the CPU): what a process needs of a GPU, to share one among several (child_env)."""
+    import jax
+    stats = jax.local_devices()[0].memory_stats() or {}
+    return f", peak device memory {stats['peak_bytes_in_use'] / 2**30:.1f} GiB" if "peak_bytes_in_use" in stats else ""
+
+
+def child_env(slot: int, n: int, mem_fraction: float) -> dict[str, str]:
+    """The environment of one of ``n`` jax processes run side by side (``slot`` in 0..n-1): on a GPU each
+    preallocates ``mem_fraction / n`` of its memory, on a CPU each pins to a core of its own (the slot-th,
+    modulo their number); output unbuffered, so that it can be followed line by line."""
+    env = dict(os.environ, PYTHONUNBUFFERED="1")
+    env["XLA_PYTHON_CLIENT_MEM_FRACTION"] = f"{mem_fraction / n:.3f}"
+    env["INTERREP_MJX_PIN_CORE"] = str(slot)
+    return env
+
+
+def run_side_by_side(names: list[str], command, parallel: int, mem_fraction: float,
+                     may_start=lambda name: True) -> dict[str, int]:
+    """Runs the process ``command(name)`` (an argv list, built when it starts) for each of names in order, up to
+    ``parallel`` at once, each with ``child_env`` of a free slot; prints their output line by line, each line after
+    "[name] "; starts no more once ``may_start(name)`` is False. Processes still running when this call ends by an
+    exception (a time limit's SIGTERM in the caller, Ctrl-C) are terminated. Returns {name: exit code} of those
+    started."""
+    import subprocess
+    import threading
+    import time
+
+    def relay(name: str, proc: subprocess.Popen) -> None:
+        for line in proc.stdout:
+            print(f"[{name}] {line}", end="", flush=True)
+
+    pending, running, codes = list(names), {}, {}  # running: name -> (process, slot, relay thread)
+    try:
+        while pending or running:
+            free = sorted(set(range(parallel)) - {slot for _, slot, _ in running.values()})
+            while pending and free:
+                if not may_start(pending[0]):
+                    pending.clear()
+                    break
+                name, slot = pending.pop(0), free.pop(0)
+                proc = subprocess.Popen(command(name), env=child_env(slot, parallel, mem_fraction), text=True,
+                                        stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+                running[name] = (proc, slot, threading.Thread(target=relay, args=(name, proc), daemon=True))
+                running[name][2].start()
+                print(f"[{name}] started (process {proc.pid}, slot {slot})", flush=True)
+            time.sleep(0.2)
+            for name, (proc, _, thread) in list(running.items()):
+                if proc.poll() is not None:
+                    thread.join()
+                    codes[name] = proc.returncode
+                    del running[name]
+                    print(f"[{name}] exited with code {proc.returncode}", flush=True)
+    finally:
+        for proc, _, _ in running.values():
+            proc.terminate()
+            proc.wait()
+    return codes
+
+
 # mujoco-mjx (3.3+) prints these two lines on stdout whenever its optional NVIDIA Warp backend is not
 # installed, i.e. in every process that imports MJX here: the Warp backend is not used by this package
 _WARP_MISSING = ("Failed to import warp: No module named", "Failed to import mujoco_warp: No module named")

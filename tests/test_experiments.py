@@ -38,7 +38,10 @@ def test_table1_runs_evaluates_and_resumes(tmp_path, demos, capsys):
             "--iters", "2", "--num_envs", "4", "--horizon", "20", "--bc_epochs", "2", "--checkpoint_every", "1",
             "--episodes", "2", "--no_second_set", "--demos", str(demo_file), "--out", str(tmp_path / "t1"),
             "--expert_iters", "1", "--expert_envs", "4", "--expert_episodes", "2", "--set", "train.npg_delta=0.05"]
-    result = table1.main(argv)
+    # the methods' stage in child processes (--parallel): here one method, its output relayed line by line
+    result = table1.main(argv + ["--parallel", "2"])
+    out = capsys.readouterr().out
+    assert "[proprio] exited with code 0" in out and "[proprio] [train] done: 2 iterations" in out
     assert result["complete"] and result["split"]["test"] == ["cylinder_small"]
     # the state expert trained first; its demos (none succeed in 20 steps: each object keeps its synthesised
     # ones) are every method's demos

@@ -115,3 +115,36 @@ def test_canonical_keys_fall_back_to_jax_own_where_its_internals_differ(monkeypa
     assert ours(module, scrub) == ours.original(module, scrub)
     monkeypatch.delattr(cache_key, "_remove_callbacks")
     assert ours(module, no) == ours.original(module, no)
+
+
+def test_side_by_side_processes_share_slots_and_relay_their_output(tmp_path, capsys):
+    """run_side_by_side: at most `parallel` processes at once, each in a free slot (its core on a CPU, its
+    memory share on a GPU: child_env), every output line after "[name] ", exit codes returned, and no new
+    start once may_start says no."""
+    code = ("import os, sys, time; t = time.time(); time.sleep(0.6); "
+            "print(os.environ['INTERREP_MJX_PIN_CORE'], os.environ['XLA_PYTHON_CLIENT_MEM_FRACTION'], t, time.time()); "
+            "sys.exit(3 if sys.argv[1] == 'c' else 0)")
+    started = []
+
+    def may_start(name):
+        started.append(name)
+        return name != "d"
+
+    codes = platform.run_side_by_side(["a", "b", "c", "d", "e"], lambda name: [sys.executable, "-c", code, name],
+                                      2, 0.8, may_start)
+    assert codes == {"a": 0, "b": 0, "c": 3} and started == ["a", "b", "c", "d"]
+    lines = capsys.readouterr().out.splitlines()
+    runs = {}
+    for line in lines:
+        name, rest = line.split(" ", 1)
+        assert name in ("[a]", "[b]", "[c]")
+        if not rest.startswith(("started", "exited")):
+            slot, fraction, t0, t1 = rest.split()
+            runs[name] = (int(slot), float(t0), float(t1))
+            assert fraction == "0.400"
+    assert "[c] exited with code 3" in lines and len(runs) == 3
+    for x, y in [("[a]", "[b]"), ("[a]", "[c]"), ("[b]", "[c]")]:  # two that overlap in time hold other slots
+        (sx, ax, bx), (sy, ay, by) = runs[x], runs[y]
+        if ax < by and ay < bx:
+            assert sx != sy
+    assert runs["[c]"][1] > min(runs["[a]"][2], runs["[b]"][2])  # the third waited for a free slot

@@ -16,7 +16,7 @@ import json
 from pathlib import Path
 
 from interrep_mjx.cli.common import add_debug_flag, add_object_flags, check_object_flags, run_cli
-from interrep_mjx.platform import enable_compilation_cache
+from interrep_mjx.platform import enable_compilation_cache, peak_memory_note
 
 
 def parse_args(argv=None):
@@ -132,7 +132,7 @@ def write_result(run: Path, name: str, config: dict, step: int, names: list[str]
         f"{config['feature']} / {config['algo']}, iteration {step}, seeds {config['seeds']}, "
         f"{episodes} episodes per object and seed\n\n" + "\n".join(md) + "\n")
     print("\n".join(md))
-    print(f"wrote {run / f'eval_{name}.json'} and .md")
+    print(f"wrote {run / f'eval_{name}.json'} and .md{peak_memory_note()}")
     return result
 
 

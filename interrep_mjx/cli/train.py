@@ -23,7 +23,7 @@ from typing import Any, NamedTuple
 
 from interrep_mjx.assets import EMBEDDED, parse_names
 from interrep_mjx.cli.common import add_debug_flag, check_ranges, locked, parse_run_ref, run_cli, undo_on_failure
-from interrep_mjx.platform import enable_compilation_cache, gpu_expected, init_distributed
+from interrep_mjx.platform import enable_compilation_cache, gpu_expected, init_distributed, peak_memory_note
 from interrep_mjx.progress import busy
 from interrep_mjx.features.registry import FEATURES
 from interrep_mjx.envs.hands import HANDS
@@ -437,7 +437,7 @@ def _train_loop(args, started: Started, primary: bool, log, t_call: float) -> in
         log(f"iter {it}/{args.iters}  {rate:,.0f} env-steps/s  return {last['episode_return']:.2f}  "
             f"success {100 * last['success_rate']:.1f}%  {progress_line(last)}  ETA {eta / 60:.1f} min")
     done = "done" if it >= args.iters else "stopped (resume with --resume)"
-    log(f"{done}: {it} iterations, {(time.time() - t_start) / 60:.1f} min this call; see {run_dir}")
+    log(f"{done}: {it} iterations, {(time.time() - t_start) / 60:.1f} min this call{peak_memory_note()}; see {run_dir}")
     return it
 
 

@@ -20,6 +20,8 @@ Every stage is resumable: finished runs and evaluations are skipped, unfinished 
 checkpoints.
 Each method's final checkpoint and its BC clone (checkpoint 0) are evaluated on the same held-out placements by
 one compiled rollout (eval.py --extra_iterations 0); its runs skip train.py's own check of the clone.
+--parallel N trains and evaluates up to N methods at once, each in a child process of the driver (on a GPU with
+a share of its memory): their compilations overlap, and so do their rollouts where one alone leaves the GPU idle.
 Writes <out>/table1.{json,md} (mean and 95 % interval over seeds, the wall time of every call by device, from
 <out>/calls.json) and <out>/curves.png.
 """
@@ -29,8 +31,10 @@ from __future__ import annotations
 import argparse
 import contextlib
 import json
+import os
 import shutil
 import signal
+import sys
 import time
 from pathlib import Path
 from typing import Iterator
@@ -94,8 +98,14 @@ def parse_args(argv=None) -> argparse.Namespace:
     p.add_argument("--episodes", type=int, default=10, help="evaluation episodes per object and seed")
     p.add_argument("--no_second_set", action="store_true", help="skip the embedded procedural test set")
     p.add_argument("--max_minutes", type=float, default=None, help="stop after this wall time (resumable)")
+    p.add_argument("--parallel", type=int, default=1,
+                   help="train and evaluate up to this many methods at once, each in a process of its own")
+    p.add_argument("--mem_fraction", type=float, default=0.9,
+                   help="with --parallel: the GPU memory share of all those processes together")
+    p.add_argument("--only", default=None, help=argparse.SUPPRESS)  # a --parallel child: this one method
     p.add_argument("--out", default="runs/table1")
     args = p.parse_args(argv)
+    args.argv = list(sys.argv[1:] if argv is None else argv)
     args.objects = Path(args.objects)
     if not args.objects.is_dir():
         p.error(f"--objects: no such folder: {args.objects}")
@@ -122,6 +132,10 @@ def parse_args(argv=None) -> argparse.Namespace:
             p.error(f"--teacher: {run} holds no checkpoint{'' if it is None else f' {it}'}")
         args.teacher_run, args.teacher_iteration = run, steps[-1] if it is None else it  # ITER, else the latest
     args.out = Path(args.out)
+    if args.parallel < 1:
+        p.error("--parallel must be >= 1")
+    if args.only is not None and args.only not in [m[0] for m in method_list(args)]:
+        p.error(f"--only: {args.only} is not one of this table's methods")
     return args
 
 
@@ -163,6 +177,10 @@ def recorded_call(out: Path, started: float) -> Iterator[dict]:
 def main(argv=None) -> dict:
     args = parse_args(argv)
     t0 = time.time()
+    if args.only:  # a --parallel child: its parent records the call and writes the table
+        return _run_table(args, t0)
+    if args.parallel > 1:  # on a GPU the children take their shares of its memory, this process what it uses
+        os.environ.setdefault("XLA_PYTHON_CLIENT_PREALLOCATE", "false")
     with recorded_call(args.out, t0) as record:
         result = _run_table(args, t0)
         record["complete"] = result["complete"]
@@ -185,8 +203,7 @@ def _run_table(args, t0: float) -> dict:
     """Every stage of the table within the time left; the result (with "methods" and "sets" where the
     stages got as far as the table)."""
     left = lambda: None if args.max_minutes is None else args.max_minutes - (time.time() - t0) / 60
-    from interrep_mjx.cli import evaluate
-    from interrep_mjx.rl.checkpoint import plot_curves, read_metrics, saved_steps
+    from interrep_mjx.rl.checkpoint import plot_curves, read_metrics
 
     train_names, test_names = split_objects(args.objects, parse_names(args.test_names))
     args.out.mkdir(parents=True, exist_ok=True)
@@ -210,46 +227,31 @@ def _run_table(args, t0: float) -> dict:
     if args.expert_only:
         print(f"[table1] --expert_only: the expert's demos are in {demos}; run without it for the methods")
         return dict(complete=False, stage="expert_only")
-    evals = [("grab_test", str(args.objects), test_names)] + ([] if args.no_second_set else [("procedural", EMBEDDED, None)])
-    table, clones = {}, {}  # per method and object set: the final checkpoint's evaluation, the clone's
-    for name, feature, kind in method_list(args):
-        run = args.out / name
-        if iterations_done(run) < args.iters:
-            if out_of_time(left, name):
+    evals = [("grab_test", str(args.objects), test_names)]
+    evals += [] if args.no_second_set else [("procedural", EMBEDDED, None)]
+    methods = method_list(args)
+    if args.only:  # a child of a --parallel driver: this one method, no table
+        advance_method(args, next(m for m in methods if m[0] == args.only), train_names, demos, evals, left)
+        return dict(complete=False, stage=f"only {args.only}")
+    todo = [m for m in methods if method_results(args.out / m[0], evals, args.iters) is None]
+    if args.parallel > 1:
+        run_children(args, [m[0] for m in todo], left)
+    else:
+        for method in todo:  # in order, each only once the one before is trained and evaluated
+            if not advance_method(args, method, train_names, demos, evals, left):
                 break
-            restart_if_other_encoder(run, args.encoder)
-            train_run(args, run, train_names, demos, left, args.iters, args.num_envs,
-                      ["--feature", feature, "--encoder-kind", kind, "--encoder", args.encoder, "--seeds", args.seeds,
-                       "--image_size", str(args.image_size), "--no_bc_check"]
-                      + [f for kv in args.set for f in ("--set", kv)])
-        if iterations_done(run) < args.iters:
-            print(f"[table1] {name}: {iterations_done(run)}/{args.iters} iterations; run again to continue")
-            break
-        table[name], clones[name] = {}, {}
-        for set_name, folder, names in evals:
-            path = run / f"eval_{set_name}.json"
-            saved = json.loads(path.read_text()) if path.is_file() else None
-            if saved is None or saved["iteration"] < args.iters:
-                if out_of_time(left, f"evaluating {name} on {set_name}"):
-                    break
-                # the clone (checkpoint 0, where the run kept it) on the same placements, in the same program
-                flags = [str(run), "--objects", folder, "--episodes", str(args.episodes), "--name", set_name]
-                flags += ["--extra_iterations", "0"] if 0 in saved_steps(run) else []
-                saved = evaluate.main(flags + (["--object-names", ",".join(names)] if names else []))
-            table[name][set_name] = saved
-            clone = run / f"eval_{set_name}_iter0.json"
-            if clone.is_file():
-                clones[name][set_name] = json.loads(clone.read_text())
-        if len(table[name]) < len(evals):
-            del table[name], clones[name]
-            break
-    plot_curves(args.out, {name: read_metrics(args.out / name) for name, _, _ in method_list(args)
+    table, clones = {}, {}  # per method and object set: the final checkpoint's evaluation, the clone's
+    for name, _, _ in methods:
+        got = method_results(args.out / name, evals, args.iters)
+        if got is not None:
+            table[name], clones[name] = got
+    plot_curves(args.out, {name: read_metrics(args.out / name) for name, _, _ in methods
                            if (args.out / name / "metrics.jsonl").is_file()}, args.out / "curves.png")
     seeds = [int(s) for s in parse_names(args.seeds)]
     result = dict(split=dict(train=train_names, test=test_names), demos=str(demos), expert_iters=args.expert_iters,
                   teacher=args.teacher,
                   seeds=seeds, iters=args.iters,
-                  num_envs=args.num_envs, episodes=args.episodes, complete=len(table) == len(method_list(args)),
+                  num_envs=args.num_envs, episodes=args.episodes, complete=len(table) == len(methods),
                   methods={n: {s: dict(mean=e["mean"], ci95=e["ci95"]) for s, e in t.items()} for n, t in table.items()},
                   clones={n: {s: dict(mean=e["mean"], ci95=e["ci95"]) for s, e in t.items()}
                           for n, t in clones.items() if len(t) == len(evals)},
@@ -257,6 +259,71 @@ def _run_table(args, t0: float) -> dict:
                               for n, t in table.items()},
                   sets=[s for s, _, _ in evals])
     return result
+
+
+def advance_method(args, method: tuple[str, str, str], train_names: list[str], demos: Path, evals: list[tuple],
+                   left) -> bool:
+    """Trains one method (name, feature, encoder kind) to --iters and evaluates it on every object set of
+    evals ((name, objects, names)), each step only where it is not done yet and within the time left; its
+    clone (checkpoint 0, where the run kept it) is evaluated on the same placements by the same compiled
+    rollout. True when the method is complete."""
+    from interrep_mjx.cli import evaluate
+    from interrep_mjx.rl.checkpoint import saved_steps
+
+    name, feature, kind = method
+    run = args.out / name
+    if iterations_done(run) < args.iters:
+        if out_of_time(left, name):
+            return False
+        restart_if_other_encoder(run, args.encoder)
+        train_run(args, run, train_names, demos, left, args.iters, args.num_envs,
+                  ["--feature", feature, "--encoder-kind", kind, "--encoder", args.encoder, "--seeds", args.seeds,
+                   "--image_size", str(args.image_size), "--no_bc_check"]
+                  + [f for kv in args.set for f in ("--set", kv)])
+    if iterations_done(run) < args.iters:
+        print(f"[table1] {name}: {iterations_done(run)}/{args.iters} iterations; run again to continue")
+        return False
+    for set_name, folder, names in evals:
+        saved = read_json(run / f"eval_{set_name}.json")
+        if saved is not None and saved["iteration"] >= args.iters:
+            continue
+        if out_of_time(left, f"evaluating {name} on {set_name}"):
+            return False
+        flags = [str(run), "--objects", folder, "--episodes", str(args.episodes), "--name", set_name]
+        flags += ["--extra_iterations", "0"] if 0 in saved_steps(run) else []
+        evaluate.main(flags + (["--object-names", ",".join(names)] if names else []))
+    return True
+
+
+def method_results(run: Path, evals: list[tuple], iters: int) -> tuple[dict, dict] | None:
+    """A method's saved evaluations per object set of evals: (its final checkpoint's, its clone's where
+    made); None until every set is evaluated at iteration >= iters."""
+    final, clones = {}, {}
+    for set_name, _, _ in evals:
+        saved = read_json(run / f"eval_{set_name}.json")
+        if saved is None or saved["iteration"] < iters:
+            return None
+        final[set_name] = saved
+        clone = read_json(run / f"eval_{set_name}_iter0.json")
+        if clone is not None:
+            clones[set_name] = clone
+    return final, clones
+
+
+def read_json(path: Path) -> dict | None:
+    return json.loads(path.read_text()) if path.is_file() else None
+
+
+def run_children(args, names: list[str], left) -> dict[str, int]:
+    """Each method of names in a child process of this driver (the same flags and ``--only NAME``, with the time
+    left when it starts as its --max_minutes), up to --parallel at once, sharing --mem_fraction of the GPU's
+    memory (a CPU core each on a CPU). Returns every started child's exit code."""
+    from interrep_mjx.platform import run_side_by_side
+
+    minutes = lambda: [] if left() is None else ["--max_minutes", str(left())]
+    command = lambda name: [sys.executable, "-m", "interrep_mjx.experiments.table1", *args.argv, "--parallel", "1",
+                            *minutes(), "--only", name]
+    return run_side_by_side(names, command, args.parallel, args.mem_fraction, lambda name: not out_of_time(left, name))
 
 
 def out_of_time(left, before: str) -> bool:
