@@ -171,3 +171,17 @@ def test_a_run_with_only_its_clone_starts_again_with_other_encoder_weights(tmp_p
     capsys.readouterr()
     table1.restart_if_other_encoder(run, "random")  # other weights, only the clone: starts again
     assert not run.exists() and "mvp_glo has no RL iteration yet: it starts again from BC" in capsys.readouterr().out
+
+
+def test_the_table_names_each_methods_encoder_weights(tmp_path):
+    """table1.md says which weights each visual method's encoder had (its run's encoder.json), so that a
+    ResNet-50 pair without shipped ImageNet weights reads as the random-init one it is."""
+    cell = {"grab_test": dict(mean=50.0, ci95=10.0)}
+    result = dict(seeds=[0], iters=2, num_envs=4, episodes=1, complete=True, calls=1, minutes_by_device={"cpu": 1.0},
+                  methods={"proprio": cell, "interrep": cell, "interrep_resnet50": cell},
+                  encoders={"interrep": "weights/vit_s16_mae_int8.npz", "interrep_resnet50": "random init"})
+    table1.write_table(tmp_path, result, ["grab_test"])
+    md = (tmp_path / "table1.md").read_text()
+    assert "Encoder weights: weights/vit_s16_mae_int8.npz (interrep); random init (interrep_resnet50)" in md
+    assert "| interrep_resnet50 | 50.0 ± 10.0 | 50.0 | — |" in md
+    assert json.loads((tmp_path / "table1.json").read_text())["encoders"] == result["encoders"]

@@ -73,7 +73,10 @@ def parse_args(argv=None) -> argparse.Namespace:
     p.add_argument("--num_envs", type=int, default=80, help="trajectories per iteration (paper: 80)")
     p.add_argument("--horizon", type=int, default=None)
     p.add_argument("--image_size", type=int, default=224)
-    p.add_argument("--encoder", default="default")
+    p.add_argument("--encoder", default="default", help="the ViT-S/16's weights (default: the tracked MAE weights)")
+    p.add_argument("--resnet50_encoder", default="default",
+                   help="with --resnet50: its weights, e.g. torchvision's ImageNet .pth (default: none is shipped, "
+                        "so a random init, said in the table)")
     p.add_argument("--bc_epochs", type=int, default=300)
     p.add_argument("--demos", default=None, help="demo .npz for all runs (default: generated into --out)")
     p.add_argument("--demo_candidates", type=int, default=64, help="synthesis candidates per object and round")
@@ -257,6 +260,8 @@ def _run_table(args, t0: float) -> dict:
                           for n, t in clones.items() if len(t) == len(evals)},
                   per_object={n: {s: {o["object"]: o["success"] for o in e["objects"]} for s, e in t.items()}
                               for n, t in table.items()},
+                  encoders={n: read_json(args.out / n / "encoder.json")["source"] for n in table
+                            if (args.out / n / "encoder.json").is_file()},
                   sets=[s for s, _, _ in evals])
     return result
 
@@ -275,9 +280,10 @@ def advance_method(args, method: tuple[str, str, str], train_names: list[str], d
     if iterations_done(run) < args.iters:
         if out_of_time(left, name):
             return False
-        restart_if_other_encoder(run, args.encoder)
+        encoder = args.resnet50_encoder if kind == "resnet50" else args.encoder
+        restart_if_other_encoder(run, encoder)
         train_run(args, run, train_names, demos, left, args.iters, args.num_envs,
-                  ["--feature", feature, "--encoder-kind", kind, "--encoder", args.encoder, "--seeds", args.seeds,
+                  ["--feature", feature, "--encoder-kind", kind, "--encoder", encoder, "--seeds", args.seeds,
                    "--image_size", str(args.image_size), "--no_bc_check"]
                   + [f for kv in args.set for f in ("--set", kv)])
     if iterations_done(run) < args.iters:
@@ -420,6 +426,11 @@ def write_table(out: Path, result: dict, sets: list[str]) -> None:
              + ", ".join(f"{m:.1f} min on {d}" for d, m in result["minutes_by_device"].items()),
              "", "| method | " + " | ".join(sets) + " | average | paper (GRAB / 3DNet) |",
              "|---" * (len(sets) + 3) + "|"]
+    by_source: dict[str, list[str]] = {}
+    for name, source in result.get("encoders", {}).items():
+        by_source.setdefault(source, []).append(name)
+    if by_source:
+        lines[3:3] = ["", "Encoder weights: " + "; ".join(f"{s} ({', '.join(n)})" for s, n in by_source.items())]
     for name, per_set in result["methods"].items():
         paper = PAPER.get(name)
         paper = f"{paper[0]:.1f} / {paper[1]:.1f}" if paper else "—"
