@@ -96,7 +96,7 @@ def _evaluate(argv: list[str]) -> dict:
     runners, aux = loaded["runners"], loaded["aux"]
     names = list(env.bank.names) if hasattr(env, "bank") else ["point"]
     ids = jnp.repeat(jnp.arange(len(names)), args.episodes)
-    evaluate = jax.jit(jax.vmap(lambda r, k: fns.evaluate(r.params, r.norm, k, ids, aux)))
+    evaluate = evaluation_program(fns, ids, aux)
     keys = jax.random.split(jax.random.PRNGKey(args.seed), len(config["seeds"]))
     name = args.name or (Path(args.objects).name if args.objects else "train_objects")
     result = write_result(run, name + ("" if args.iteration is None else f"_iter{args.iteration}"), config,
@@ -110,6 +110,13 @@ def _evaluate(argv: list[str]) -> dict:
     if args.gif:
         write_gif(env, fns, runners, aux, names, Path(args.gif), observer)
     return result
+
+
+def evaluation_program(fns, ids, aux):
+    """The jitted deterministic evaluation of every seed: (runners (seeds, ...), keys (seeds, 2)) -> (success,
+    return), each (seeds, episodes); ids (episodes,): the object of each episode."""
+    import jax
+    return jax.jit(jax.vmap(lambda r, k: fns.evaluate(r.params, r.norm, k, ids, aux)))
 
 
 def write_result(run: Path, name: str, config: dict, step: int, names: list[str], episodes: int,

@@ -381,11 +381,30 @@ def _check_clone(args, started: Started, primary: bool, log) -> None:
         ck.append_metrics(args.out, [row0])
 
 
+def chunk_program(fns, chunk: int):
+    """The jitted program of one chunk of ``chunk`` training iterations of every seed:
+    (runners (seeds, ...), aux (encoder variables), n_active) -> (runners, metrics (seeds, chunk)). Iterations at
+    index >= n_active leave the runner as it is, so the last chunk stops exactly at --iters without compiling a
+    second, shorter program."""
+    import jax
+    import jax.numpy as jnp
+
+    @jax.jit
+    def run_chunk(runners, aux, n_active):
+        def one(r):
+            r = r.replace(aux=aux)
+            skipped = jax.tree.map(lambda x: jnp.zeros(x.shape, x.dtype), jax.eval_shape(fns.update, r)[1])
+            step = lambda s, j: jax.lax.cond(j < n_active, fns.update, lambda s_: (s_, skipped), s)
+            r, m = jax.lax.scan(step, r, jnp.arange(chunk))
+            return r.replace(aux=None), m
+        return jax.vmap(one)(runners)
+    return run_chunk
+
+
 def _train_loop(args, started: Started, primary: bool, log, t_call: float) -> int:
     """The RL iterations from started.iteration to --iters in compiled chunks, a checkpoint after each;
     Ctrl-C stops (checkpointed) at the end of the chunk. Returns the iterations done."""
     import jax
-    import jax.numpy as jnp
     import numpy as np
     from jax.experimental.multihost_utils import process_allgather
 
@@ -394,19 +413,7 @@ def _train_loop(args, started: Started, primary: bool, log, t_call: float) -> in
     run_dir, env, fns, runners, aux = args.out, started.env, started.fns, started.runners, started.aux
     start, steps_start = started.iteration, started.env_steps
     chunk = min(args.checkpoint_every, args.iters)
-
-    @jax.jit
-    def run_chunk(runners, aux, n_active):
-        """One compiled chunk of `chunk` iterations; those at index >= n_active leave the runner as it is, so
-        the last chunk stops exactly at --iters without compiling a second, shorter program."""
-        def one(r):
-            r = r.replace(aux=aux)
-            skipped = jax.tree.map(lambda x: jnp.zeros(x.shape, x.dtype), jax.eval_shape(fns.update, r)[1])
-            step = lambda s, j: jax.lax.cond(j < n_active, fns.update, lambda s_: (s_, skipped), s)
-            r, m = jax.lax.scan(step, r, jnp.arange(chunk))
-            return r.replace(aux=None), m
-        return jax.vmap(one)(runners)
-
+    run_chunk = chunk_program(fns, chunk)
     stop = {"flag": False}
     signal.signal(signal.SIGINT, lambda *_: stop.update(flag=True) or log("interrupt: saving at end of chunk"))
     steps_per_iter = args.num_envs * env.horizon * len(args.seed_list)
