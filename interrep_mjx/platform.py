@@ -90,12 +90,12 @@ def child_env(slot: int, n: int, mem_fraction: float) -> dict[str, str]:
 
 
 def run_side_by_side(names: list[str], command, parallel: int, mem_fraction: float,
-                     may_start=lambda name: True) -> dict[str, int]:
+                     may_start=lambda name: True, codes: dict | None = None) -> dict[str, int]:
     """Runs the process ``command(name)`` (an argv list, built when it starts) for each of names in order, up to
     ``parallel`` at once, each with ``child_env`` of a free slot; prints their output line by line, each line after
     "[name] "; starts no more once ``may_start(name)`` is False. Processes still running when this call ends by an
     exception (a time limit's SIGTERM in the caller, Ctrl-C) are terminated. Returns {name: exit code} of those
-    started."""
+    started, also written into ``codes`` (where given) as each exits, for a caller's record of an interrupted call."""
     import subprocess
     import threading
     import time
@@ -104,7 +104,8 @@ def run_side_by_side(names: list[str], command, parallel: int, mem_fraction: flo
         for line in proc.stdout:
             print(f"[{name}] {line}", end="", flush=True)
 
-    pending, running, codes = list(names), {}, {}  # running: name -> (process, slot, relay thread)
+    pending, running = list(names), {}  # running: name -> (process, slot, relay thread)
+    codes = {} if codes is None else codes
     try:
         while pending or running:
             free = sorted(set(range(parallel)) - {slot for _, slot, _ in running.values()})

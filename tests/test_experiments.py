@@ -92,6 +92,7 @@ def test_table1_runs_evaluates_and_resumes(tmp_path, demos, capsys):
     assert again["methods"] == result["methods"] and again["clones"] == result["clones"] and again["calls"] == 2
     calls = json.loads((tmp_path / "t1" / "calls.json").read_text())
     assert [c["complete"] for c in calls] == [True, True] and again["minutes_by_device"]["cpu"] >= calls[0]["minutes"]
+    assert calls[0]["children"] == {"proprio": 0} and "children" not in calls[1]  # --parallel's, then none ran
     assert (tmp_path / "t1" / "proprio" / "metrics.jsonl").stat().st_mtime == mtime
     # --expert_only stops once the expert's demos are there: no method is touched
     assert table1.main(argv + ["--expert_only"]) == dict(complete=False, stage="expert_only")

@@ -153,9 +153,9 @@ def method_list(args) -> list[tuple[str, str, str]]:
 @contextlib.contextmanager
 def recorded_call(out: Path, started: float) -> Iterator[dict]:
     """Appends this call (date, device, wall minutes, whether the table was complete: set the yielded dict's
-    "complete") to <out>/calls.json, the record of a chunked table's wall time, when the block ends, also by
-    an error or a SIGTERM (a time limit's ``timeout``: the call then exits with code 143); the yielded dict's
-    "calls" is then every call so far."""
+    "complete"; the exit codes of its --parallel children: its "children", where set) to <out>/calls.json, the
+    record of a chunked table's wall time, when the block ends, also by an error or a SIGTERM (a time limit's
+    ``timeout``: the call then exits with code 143); the yielded dict's "calls" is then every call so far."""
     import datetime
 
     def stop(signum, frame):
@@ -171,7 +171,8 @@ def recorded_call(out: Path, started: float) -> Iterator[dict]:
         path = out / "calls.json"
         calls = json.loads(path.read_text()) if path.is_file() else []
         calls.append(dict(date=datetime.date.today().isoformat(), device=str(jax.devices()[0].device_kind),
-                          minutes=round((time.time() - started) / 60, 2), complete=record["complete"]))
+                          minutes=round((time.time() - started) / 60, 2), complete=record["complete"],
+                          **({"children": record["children"]} if record.get("children") else {})))
         out.mkdir(parents=True, exist_ok=True)
         path.write_text(json.dumps(calls, indent=2))
         record["calls"] = calls
@@ -185,7 +186,7 @@ def main(argv=None) -> dict:
     if args.parallel > 1:  # on a GPU the children take their shares of its memory, this process what it uses
         os.environ.setdefault("XLA_PYTHON_CLIENT_PREALLOCATE", "false")
     with recorded_call(args.out, t0) as record:
-        result = _run_table(args, t0)
+        result = _run_table(args, t0, record.setdefault("children", {}))
         record["complete"] = result["complete"]
     calls = record["calls"]
     if "methods" in result:  # the table was (re)written: with the wall time of every call so far
@@ -202,7 +203,7 @@ def minutes_by_device(calls: list[dict]) -> dict[str, float]:
     return totals
 
 
-def _run_table(args, t0: float) -> dict:
+def _run_table(args, t0: float, children: dict | None = None) -> dict:
     """Every stage of the table within the time left; the result (with "methods" and "sets" where the
     stages got as far as the table)."""
     left = lambda: None if args.max_minutes is None else args.max_minutes - (time.time() - t0) / 60
@@ -238,7 +239,7 @@ def _run_table(args, t0: float) -> dict:
         return dict(complete=False, stage=f"only {args.only}")
     todo = [m for m in methods if method_results(args.out / m[0], evals, args.iters) is None]
     if args.parallel > 1:
-        run_children(args, [m[0] for m in todo], left)
+        run_children(args, [m[0] for m in todo], left, children)
     else:
         for method in todo:  # in order, each only once the one before is trained and evaluated
             if not advance_method(args, method, train_names, demos, evals, left):
@@ -320,16 +321,17 @@ def read_json(path: Path) -> dict | None:
     return json.loads(path.read_text()) if path.is_file() else None
 
 
-def run_children(args, names: list[str], left) -> dict[str, int]:
+def run_children(args, names: list[str], left, codes: dict | None = None) -> dict[str, int]:
     """Each method of names in a child process of this driver (the same flags and ``--only NAME``, with the time
     left when it starts as its --max_minutes), up to --parallel at once, sharing --mem_fraction of the GPU's
-    memory (a CPU core each on a CPU). Returns every started child's exit code."""
+    memory (a CPU core each on a CPU). Returns every started child's exit code (also put in codes as each exits)."""
     from interrep_mjx.platform import run_side_by_side
 
     minutes = lambda: [] if left() is None else ["--max_minutes", str(left())]
     command = lambda name: [sys.executable, "-m", "interrep_mjx.experiments.table1", *args.argv, "--parallel", "1",
                             *minutes(), "--only", name]
-    return run_side_by_side(names, command, args.parallel, args.mem_fraction, lambda name: not out_of_time(left, name))
+    return run_side_by_side(names, command, args.parallel, args.mem_fraction, lambda name: not out_of_time(left, name),
+                            codes)
 
 
 def out_of_time(left, before: str) -> bool:
