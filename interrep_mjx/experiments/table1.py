@@ -261,8 +261,7 @@ def _run_table(args, t0: float, children: dict | None = None) -> dict:
                           for n, t in clones.items() if len(t) == len(evals)},
                   per_object={n: {s: {o["object"]: o["success"] for o in e["objects"]} for s, e in t.items()}
                               for n, t in table.items()},
-                  encoders={n: read_json(args.out / n / "encoder.json")["source"] for n in table
-                            if (args.out / n / "encoder.json").is_file()},
+                  encoders={n: e["source"] for n in table if (e := read_json(args.out / n / "encoder.json"))},
                   sets=[s for s, _, _ in evals])
     return result
 
@@ -318,6 +317,7 @@ def method_results(run: Path, evals: list[tuple], iters: int) -> tuple[dict, dic
 
 
 def read_json(path: Path) -> dict | None:
+    """The JSON file at path, None where there is none."""
     return json.loads(path.read_text()) if path.is_file() else None
 
 
@@ -425,14 +425,14 @@ def write_table(out: Path, result: dict, sets: list[str]) -> None:
              f"{result['iters']} DAPG iterations x {result['num_envs']} trajectories, {result['episodes']} episodes "
              f"per object and seed" + ("" if result["complete"] else " (INCOMPLETE: not every method has finished)"),
              "", f"Wall time of the {result['calls']} call(s) so far: "
-             + ", ".join(f"{m:.1f} min on {d}" for d, m in result["minutes_by_device"].items()),
-             "", "| method | " + " | ".join(sets) + " | average | paper (GRAB / 3DNet) |",
-             "|---" * (len(sets) + 3) + "|"]
+             + ", ".join(f"{m:.1f} min on {d}" for d, m in result["minutes_by_device"].items())]
     by_source: dict[str, list[str]] = {}
     for name, source in result.get("encoders", {}).items():
         by_source.setdefault(source, []).append(name)
     if by_source:
-        lines[3:3] = ["", "Encoder weights: " + "; ".join(f"{s} ({', '.join(n)})" for s, n in by_source.items())]
+        lines += ["", "Encoder weights: " + "; ".join(f"{s} ({', '.join(n)})" for s, n in by_source.items())]
+    lines += ["", "| method | " + " | ".join(sets) + " | average | paper (GRAB / 3DNet) |",
+              "|---" * (len(sets) + 3) + "|"]
     for name, per_set in result["methods"].items():
         paper = PAPER.get(name)
         paper = f"{paper[0]:.1f} / {paper[1]:.1f}" if paper else "—"
