@@ -50,7 +50,7 @@ def measure(train_flags: list[str], feature: str, eval_objects: str, eval_names:
     """The training chunk's and the evaluation's memory for one feature (train.py's flags, --feature set)."""
     from interrep_mjx.cli import evaluate, train
     from interrep_mjx.demos.dataset import load_demos
-    from interrep_mjx.runs import build, init_runners
+    from interrep_mjx.runs import build, init_runners, object_overrides
 
     args = train.parse_args(train_flags + ["--feature", feature])
     config = train.run_config(args)
@@ -64,8 +64,7 @@ def measure(train_flags: list[str], feature: str, eval_objects: str, eval_names:
         n_demos = len(load_demos(config["demos"])) if demos is not None and config["demos"] else 0
         trained.update(worlds=args.num_envs * len(args.seed_list), iterations=chunk, demos=n_demos,
                        demo_gib_per_demo=round(demo_bytes / max(n_demos, 1) / 2**30, 6))
-        held_out = dict(config, objects=None if eval_objects == "embedded" else eval_objects,
-                        object_names=parse_names(eval_names), protocol_objects=False, no_demos=True)
+        held_out = dict(config, **object_overrides(eval_objects, eval_names), no_demos=True)
         env, observer, fns, _, aux, _, _ = build(held_out, Path(run), print, fresh=True)
         runners, _ = init_runners(fns, observer, env, None, aux, args.seed_list, 0, 0.0, print)
         ids = jax.numpy.repeat(jax.numpy.arange(env.num_objects), episodes)

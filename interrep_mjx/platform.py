@@ -81,7 +81,8 @@ def peak_memory_note() -> str:
 
 def child_env(slot: int, n: int, mem_fraction: float) -> dict[str, str]:
     """The environment of one of ``n`` jax processes run side by side (``slot`` in 0..n-1): on a GPU each
-    preallocates ``mem_fraction / n`` of its memory, on a CPU each pins to a core of its own (the slot-th,
+    takes at most ``mem_fraction / n`` of its memory (all of it at start unless XLA_PYTHON_CLIENT_PREALLOCATE is
+    false), on a CPU each pins to a core of its own (the slot-th,
     modulo their number); output unbuffered, so that it can be followed line by line."""
     env = dict(os.environ, PYTHONUNBUFFERED="1")
     env["XLA_PYTHON_CLIENT_MEM_FRACTION"] = f"{mem_fraction / n:.3f}"
