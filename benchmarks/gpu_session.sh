@@ -59,8 +59,9 @@
 #                (e.g. "--iters 60 --features interrep,proprio"). The state lives in T1_DIR (default
 #                benchmarks/results/table1): demos.npz (made in the first chunk by batched synthesis where absent:
 #                e.g. the 30 training objects' file of the synthesis job), demos_expert.npz (with --expert_iters)
-#                and run.tar.gz (split, every method's config, metrics, evaluations and latest checkpoint; none for
-#                a run finished and evaluated, nor for the expert once its demos are made). The
+#                and the run state of benchmarks/table1_state.py: run.tar.gz (split, calls, every finished run's
+#                config, metrics and evaluations) and run_<method>.tar.gz for each unfinished run (the same with its
+#                latest checkpoint and checkpoint 0, its clone). The
 #                T1_TEACHER=<a learning.tar.gz>:<its run> (in every chunk): the state expert starts from that run's
 #                checkpoint (table1 --teacher; with --expert_iters in T1_FLAGS). The
 #                encoder is MAE_WEIGHTS (default weights/vit_s16_mae_int8.npz, int8 MAE ViT-S/16 weights at 224 px),
@@ -68,14 +69,17 @@
 #                DIR for committing (each run's encoder.json refuses other weights; a run with no RL iteration yet
 #                starts again from BC with them). ENCODER=random skips it (a chunk
 #                with --expert_only in T1_FLAGS: the expert's demos alone; or --features proprio, which reads no
-#                encoder, until it has finished). DIR/run.tar.gz and DIR/table1.log go back into T1_DIR with
+#                encoder, until it has finished). DIR/run*.tar.gz and DIR/table1.log go back into T1_DIR with
 #                `python benchmarks/protocol_chunk.py DIR --table1`. "--parallel N" in T1_FLAGS trains and evaluates
 #                N methods at once, each a process with 0.9 / N of the GPU's memory (their lines after "[method] ")
+#   table1_stage the tracked table1 state alone into .gpu_live/table1 (no GPU, nothing installed): where the
+#                state, the encoder weights and the packages are too large for one copy of the tree, one call
+#                stages the run_*.tar.gz files and a later table1 call on the same machine, without them, continues
 #   worlds       the pipeline's rate by worlds per iteration: train.py for ITERS (default 3) iterations at each of
 #                WORLDS (default "1024 512") on the protocol's demos; per size DIR/train_<N>w.log, metrics_<N>w.jsonl,
 #                config_<N>w.json. Iteration 1 compiles; the rest are the steady rate
 set -u
-jobs="throughput flags solver encoder profile hlo physics mae weights determinism train compare protocol table1 worlds learning synthesis"
+jobs="throughput flags solver encoder profile hlo physics mae weights determinism train compare protocol table1 table1_stage worlds learning synthesis"
 usage="usage: gpu_session.sh [--out DIR] JOB... (JOB: $jobs)"
 case "${1:-}" in
   --out) [ $# -ge 2 ] || { echo "$usage"; exit 2; }; OUT=$2; shift 2 ;;
@@ -114,7 +118,7 @@ fi
 export PYTHONPATH=$site$PWD INTERREP_MJX_CACHE=$PWD/.cache PYTHONUNBUFFERED=1 MUJOCO_GL=egl
 egl_vendor=/usr/local/nvidia/share/glvnd/egl_vendor.d/10_nvidia.json  # where NVIDIA's container images put it
 [ -f "$egl_vendor" ] && export __EGL_VENDOR_LIBRARY_FILENAMES=$egl_vendor
-python -c "import interrep_mjx, mujoco.mjx, jax" 2>/dev/null \
+[ "$*" = table1_stage ] || python -c "import interrep_mjx, mujoco.mjx, jax" 2>/dev/null \
   || { echo "gpu_session.sh: interrep_mjx is not importable: pip install -e '.[cuda]' first (or WHEELS=dir)"; exit 1; }
 nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv,noheader
 quiet() { grep -v -i "warp"; }
@@ -225,22 +229,21 @@ protocol)
   # the tarball holds the run less its older checkpoints: the latest one is all a resume reads
   latest=$(ls .gpu_live/run/checkpoints | grep -E '^[0-9]+$' | sort -n | tail -n 1)
   tar czf "$OUT/run.tar.gz" -C .gpu_live/run $(cd .gpu_live/run && ls | grep -v '^checkpoints$') "checkpoints/$latest" ;;
+table1_stage)
+  # the tracked state alone into .gpu_live/table1 (benchmarks/table1_state.py merge), for a state that reaches
+  # the machine over several copies of the tree: a later table1 job there continues from it
+  python3 benchmarks/table1_state.py merge --partial "${T1_DIR:-benchmarks/results/table1}" .gpu_live/table1 ;;
 table1)
-  # as protocol: .gpu_live/table1 (a warm machine's last chunk) or the tracked tarball, whichever is further on
+  # as protocol: per run, .gpu_live/table1 (a warm machine's last chunk, or a staged state) or the tracked
+  # state (benchmarks/table1_state.py), whichever is further on
   tdir=${T1_DIR:-benchmarks/results/table1}; work=.gpu_live/table1
-  progress() { cat "$1"/*/metrics.jsonl 2>/dev/null | wc -l; }
-  mkdir -p "$work"
-  if [ -f "$tdir/run.tar.gz" ]; then
-    rm -rf /tmp/carried && mkdir -p /tmp/carried && tar xzf "$tdir/run.tar.gz" -C /tmp/carried
-    if [ "$(progress /tmp/carried)" -gt "$(progress "$work")" ]; then rm -rf "$work" && mv /tmp/carried "$work"; fi
-  fi
-  echo "table1: continuing from $(progress "$work") iterations over all methods"
+  python3 benchmarks/table1_state.py merge "$tdir" "$work" || exit 1
   enc=${ENCODER:-mae}
   if [ "$enc" = mae ]; then fixed_mae; enc=$MAE_WEIGHTS; fi
   # the demos sit where table1 makes them (<out>/demos.npz, demos_expert.npz), so that every chunk's runs name the
   # same file; a tracked one is not packed again
-  tracked=" "; for f in demos.npz demos_expert.npz; do
-    [ -f "$tdir/$f" ] && cp "$tdir/$f" "$work/$f" && tracked+="$f "
+  tracked=""; for f in demos.npz demos_expert.npz; do
+    [ -f "$tdir/$f" ] && cp "$tdir/$f" "$work/$f" && tracked+="$f,"
   done
   teacher=()
   if [ -n "${T1_TEACHER:-}" ]; then  # the same path in every chunk: the expert's config names it
@@ -250,22 +253,9 @@ table1)
   INTERREP_MJX_JAX_CACHE=$PWD/.gpu_live/jax timeout "${T:-360}" python -m interrep_mjx.experiments.table1 \
      --objects "${T1_OBJECTS:-.grab}" --encoder "$enc" --out "$work" --max_minutes "${T1_MIN:-5}" \
      "${teacher[@]}" ${T1_FLAGS:-} 2>&1 | quiet | tee "$OUT/table1.log"
-  # every method's directory less its older checkpoints (a resume reads the latest; 0, the clone, is evaluated
-  # beside the last) and, once a run is finished and evaluated (or the expert's demos are made), less all of them;
-  # demo files once, when new
-  finished=" $(python -c "from interrep_mjx.experiments.table1 import finished_runs; print(*finished_runs('$work'))") "
-  keep=(); for f in "$work"/*; do
-    name=${f#"$work"/}
-    [[ "$tracked" == *" $name "* ]] && continue
-    if [ -d "$f/checkpoints" ]; then
-      ckpts=(); [[ "$finished" == *" $name "* ]] \
-        || ckpts=($(ls "$f/checkpoints" | grep -E '^[0-9]+$' | sort -n | sed -n '1{/^0$/p};$p' | sort -un))
-      keep+=($(cd "$work" && ls -d "$name"/* | grep -v "^$name/checkpoints$") "${ckpts[@]/#/$name/checkpoints/}")
-    else
-      keep+=("$name")
-    fi
-  done
-  tar czf "$OUT/run.tar.gz" -C "$work" "${keep[@]}" ;;
+  # runs that are finished and evaluated (or the expert, once its demos are made) travel without checkpoints
+  finished=$(python -c "from interrep_mjx.experiments.table1 import finished_runs; print(','.join(finished_runs('$work')))")
+  python3 benchmarks/table1_state.py pack "$work" "$OUT" --finished "$finished" --skip "$tracked" ;;
 learning)
   ldemos=${LEARN_DEMOS:-benchmarks/results/learning/demos.npz}
   lobjects=${LEARN_OBJECTS:-$(python3 -c "import numpy as np, sys; z = np.load(sys.argv[1]); print(','.join(sorted({str(z['object_names'][i]) for i in z['object_id']})))" "$ldemos")}

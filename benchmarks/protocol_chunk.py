@@ -9,12 +9,13 @@ protocol, under --protocol-dir (default benchmarks/results/protocol_512w):
   metrics.jsonl, config.json   copied out of the tarball; its curves.png goes to --curve
   train.log         the chunk's log appended under "=== chunk K (date, device[, note]) ==="
 table1, under --state-dir (default benchmarks/results/table1):
-  run.tar.gz        every method's run directory (latest checkpoint), less the demo files
+  run.tar.gz, run_*.tar.gz   the run state (benchmarks/table1_state.py: every unfinished method's latest
+                    checkpoint and its clone), less the demo files
   demos.npz, demos_expert.npz   taken out of the tarball where the chunk made them
   split.json, table1.{json,md}, curves.png, calls.json (each call's wall time) and each method's metrics.jsonl, config.json, eval_*.json
   table1.log        the chunk's log, appended as above
-and prints the progress (iterations, env steps). No jax or mujoco needed; refuses a tarball with fewer
-iterations than the tracked one.
+and prints the progress (iterations, env steps). No jax or mujoco needed; refuses a chunk in which a run has
+fewer iterations than the tracked one.
 """
 
 from __future__ import annotations
@@ -29,6 +30,7 @@ import sys
 import tarfile
 from pathlib import Path
 
+import table1_state
 from interrep_mjx.rl.checkpoint import completed_iterations
 from interrep_mjx.runs import env_config
 
@@ -126,22 +128,26 @@ def _runs(tar: tarfile.TarFile) -> dict[str, dict[str, bytes]]:
 
 
 def take_table1_chunk(files_at: Path, state_dir: Path, note: str = "", date: str | None = None) -> dict:
-    """Merges one returned `gpu_session.sh table1` chunk into state_dir; returns each method's progress."""
+    """Merges one returned `gpu_session.sh table1` chunk (run.tar.gz and the run_*.tar.gz of
+    table1_state.pack) into state_dir; returns each method's progress."""
     tar_path, log = _returned(files_at, "table1.log")
-    tracked = state_dir / "run.tar.gz"
-    before = 0
-    if tracked.is_file():
-        with tarfile.open(tracked) as tar:
-            before = sum(_iterations(f["metrics.jsonl"]) for f in _runs(tar).values())
+    returned = table1_state.state_files(files_at)
+    runs: dict[str, dict[str, bytes]] = {}
+    for path in returned:
+        with tarfile.open(path) as tar:
+            runs.update(_runs(tar))
+    tracked = table1_state.run_dirs(state_dir) if state_dir.is_dir() else []
+    before = {d.name: table1_state.iterations(d) for d in tracked}
+    done = {run: _iterations(f["metrics.jsonl"]) for run, f in runs.items()}
+    behind = {run: n for run, n in before.items() if done.get(run, 0) < n}
+    if behind:
+        raise SystemExit(f"{files_at}: " + ", ".join(f"{run} holds {done.get(run, 0)} iterations, the tracked run {n}"
+                                                    for run, n in behind.items()) + ": refusing to go back")
     state_dir.mkdir(parents=True, exist_ok=True)
     with tarfile.open(tar_path) as tar:
-        runs = _runs(tar)
-        done = sum(_iterations(f["metrics.jsonl"]) for f in runs.values())
-        if done < before:
-            raise SystemExit(f"{tar_path} holds {done} iterations, the tracked runs {before}: refusing to go back")
         tops = {n: _member(tar, n) for n in TABLE1_FILES}
         demos = {n: _member(tar, n) for n in DEMO_FILES}
-        buf = io.BytesIO()  # the tracked tarball: the returned one less the demo files
+        buf = io.BytesIO()  # the tracked run.tar.gz: the returned one less the demo files
         with tarfile.open(fileobj=buf, mode="w:gz") as out:
             for m in tar.getmembers():
                 if m.name.removeprefix("./") not in DEMO_FILES:
@@ -149,7 +155,11 @@ def take_table1_chunk(files_at: Path, state_dir: Path, note: str = "", date: str
     for name, data in demos.items():
         if data is not None and not (state_dir / name).is_file():
             (state_dir / name).write_bytes(data)
-    tracked.write_bytes(buf.getvalue())
+    for old in table1_state.state_files(state_dir)[1:]:  # a run finished since travels in run.tar.gz
+        old.unlink()
+    (state_dir / table1_state.MAIN).write_bytes(buf.getvalue())
+    for path in returned[1:]:
+        shutil.copyfile(path, state_dir / path.name)
     for name, data in tops.items():
         if data is not None:
             (state_dir / name).write_bytes(data)
@@ -160,12 +170,12 @@ def take_table1_chunk(files_at: Path, state_dir: Path, note: str = "", date: str
     k = _append_record(state_dir / "table1.log", log, note, date)
     progress = {}
     for run, files in runs.items():
-        n = _iterations(files["metrics.jsonl"])
         cfg = json.loads(files["config.json"]) if "config.json" in files else {}
-        progress[run] = dict(iterations=n, of=cfg.get("iters"),
-                             env_steps=_env_steps(files["config.json"], n) if cfg else None)
+        progress[run] = dict(iterations=done[run], of=cfg.get("iters"),
+                             env_steps=_env_steps(files["config.json"], done[run]) if cfg else None)
     table = json.loads(tops["table1.json"]) if tops["table1.json"] else {}
-    return dict(chunk=k, new_iterations=done - before, runs=progress, finished=bool(table.get("complete")))
+    return dict(chunk=k, new_iterations=sum(done.values()) - sum(before.values()), runs=progress,
+                finished=bool(table.get("complete")))
 
 
 def main(argv: list[str] | None = None) -> dict:

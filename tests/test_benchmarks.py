@@ -5,6 +5,7 @@ import contextlib
 import importlib
 import io
 import json
+import shutil
 import sys
 import tarfile
 from pathlib import Path
@@ -13,7 +14,7 @@ import pytest
 
 BENCHMARKS = str(Path(__file__).resolve().parents[1] / "benchmarks")
 # examples/ has a _common too
-_SCRIPT_MODULES = ("_common", "physics", "profile_physics", "protocol_chunk", "failures", "probe")
+_SCRIPT_MODULES = ("_common", "physics", "profile_physics", "protocol_chunk", "table1_state", "failures", "probe")
 
 
 @contextlib.contextmanager
@@ -104,18 +105,36 @@ def _chunk(folder: Path, iterations: int, device: str = "NVIDIA H100 80GB HBM3",
     return _returned(folder, files, "train.log", device)
 
 
-def _table1_chunk(folder: Path, done: dict[str, int], demos: bool, complete: bool = False,
-                  expert: bool = False) -> Path:
-    """A returned table1 chunk: method directories (as the job's tar names them), split, table, demo files."""
+def _table1_work(work: Path, done: dict[str, int], demos: bool, complete: bool = False,
+                 expert: bool = False) -> Path:
+    """A table1 work directory: method directories with checkpoints 0, 5, ..., split, table, demo files."""
     files = {"split.json": "{}", "table1.json": json.dumps(dict(complete=complete)), "table1.md": "| t |",
              "calls.json": json.dumps([dict(minutes=5.0)] * (2 if complete else 1))}
     files.update({"demos.npz": "demos"} if demos else {})
     files.update({"demos_expert.npz": "expert"} if expert else {})
     for name, n in done.items():
         config = dict(task="grasp", hand="adroit", iters=60, num_envs=80, horizon=None)
-        files.update({f"{name}/metrics.jsonl": _metrics(n), f"{name}/config.json": json.dumps(config),
-                      f"{name}/checkpoints/{n}/state": "ckpt"})
-    return _returned(folder, files, "table1.log", "NVIDIA H200")
+        files.update({f"{name}/metrics.jsonl": _metrics(n), f"{name}/config.json": json.dumps(config)})
+        files.update({f"{name}/checkpoints/{i}/state": f"ckpt {i}" for i in range(0, n + 1, 5)})
+    for name, text in files.items():
+        (work / name).parent.mkdir(parents=True, exist_ok=True)
+        (work / name).write_text(text)
+    return work
+
+
+def _table1_chunk(folder: Path, done: dict[str, int], demos: bool, complete: bool = False,
+                  expert: bool = False, finished: tuple[str, ...] = ()) -> Path:
+    """A returned table1 chunk: the state table1_state.pack writes of such a work directory, and the log."""
+    with _benchmark_script("table1_state") as ts:
+        ts.pack(_table1_work(folder.with_name(folder.name + "_work"), done, demos, complete, expert), folder,
+                finished=set(finished))
+    (folder / "table1.log").write_text("[train] device: NVIDIA H200 x 1 in 1 process(es); run dir /x\n")
+    return folder
+
+
+def _names(tarball: Path) -> list[str]:
+    with tarfile.open(tarball) as tar:
+        return tar.getnames()
 
 
 @pytest.fixture
@@ -154,19 +173,52 @@ def test_table1_chunk_keeps_demos_apart_and_refuses_to_go_back(pc, tmp_path):
                                    mvp_glo=dict(iterations=12, of=60, env_steps=12 * 80 * 200)))
     assert (dest / "demos.npz").read_text() == "demos" and (dest / "table1.md").read_text() == "| t |"
     assert len((dest / "mvp_glo" / "metrics.jsonl").read_text().splitlines()) == 12
-    with tarfile.open(dest / "run.tar.gz") as tar:  # the tracked state holds the checkpoints, not the demos
-        names = tar.getnames()
-    assert "demos.npz" not in names and "interrep/checkpoints/60/state" in names
+    # one file per unfinished run with its clone and latest checkpoint; the demos on their own
+    assert sorted(p.name for p in dest.glob("run*.tar.gz")) == ["run.tar.gz", "run_interrep.tar.gz",
+                                                                 "run_mvp_glo.tar.gz"]
+    assert "demos.npz" not in _names(dest / "run.tar.gz")
+    assert {n for n in _names(dest / "run_mvp_glo.tar.gz") if n.endswith("/state")} == {
+        "mvp_glo/checkpoints/0/state", "mvp_glo/checkpoints/10/state"}
     second = pc.take_table1_chunk(_table1_chunk(tmp_path / "c2", dict(interrep=60, mvp_glo=60), demos=False,
-                                                complete=True, expert=True), dest)
+                                                complete=True, expert=True, finished=("interrep",)), dest)
     assert second["chunk"] == 2 and second["new_iterations"] == 48 and second["finished"]
     assert len(json.loads((dest / "calls.json").read_text())) == 2  # the calls' wall times, the latest record
     assert (dest / "demos.npz").read_text() == "demos" and (dest / "demos_expert.npz").read_text() == "expert"
-    with tarfile.open(dest / "run.tar.gz") as tar:
-        assert "demos_expert.npz" not in tar.getnames()
+    # a finished run travels in run.tar.gz without checkpoints, and its own file is gone
+    assert sorted(p.name for p in dest.glob("run*.tar.gz")) == ["run.tar.gz", "run_mvp_glo.tar.gz"]
+    main = _names(dest / "run.tar.gz")
+    assert "demos_expert.npz" not in main and "interrep/metrics.jsonl" in main
+    assert not any("checkpoints" in n for n in main)
     assert "=== chunk 2 (" in (dest / "table1.log").read_text()
-    with pytest.raises(SystemExit, match="refusing to go back"):
+    with pytest.raises(SystemExit, match="mvp_glo holds 0 iterations, the tracked run 60: refusing to go back"):
         pc.take_table1_chunk(_table1_chunk(tmp_path / "c3", dict(interrep=60), demos=False), dest)
+
+
+def test_table1_state_merges_a_state_staged_over_two_copies_and_refuses_a_missing_run(tmp_path):
+    """A state that reaches the machine in two copies (run_a, then run_b beside the main file) merges into
+    the same work directory as one copy; a work copy further on is kept; a run whose file never came is an
+    error, not a silent restart from its clone."""
+    with _benchmark_script("table1_state") as ts:
+        state = tmp_path / "state"
+        ts.pack(_table1_work(tmp_path / "w", dict(a=10, b=25), demos=False), state)
+        for run in ("a", "b"):  # the tracked record beside the state, as protocol_chunk leaves it
+            (state / run).mkdir()
+            shutil.copy(tmp_path / "w" / run / "metrics.jsonl", state / run)
+        first, second = tmp_path / "copy1", tmp_path / "copy2"
+        for copy, runs in ((first, ("a",)), (second, ())):
+            shutil.copytree(state, copy, ignore=shutil.ignore_patterns(
+                *(f"run_{r}.tar.gz" for r in "ab" if r not in runs)))
+        work = tmp_path / "work"
+        assert ts.merge(first, work, partial=True) == dict(a=10)  # staged
+        with pytest.raises(SystemExit, match=r"b \(25 iterations, here 0\).*run_b.tar.gz"):
+            ts.merge(second, work)
+        shutil.copy(state / "run_b.tar.gz", second)
+        assert ts.merge(second, work) == dict(a=10, b=25)
+        assert sorted(p.name for p in (work / "b" / "checkpoints").iterdir()) == ["0", "25"]
+        assert (work / "table1.md").read_text() == "| t |"
+        # a warm machine's copy further on stays
+        (work / "a" / "metrics.jsonl").write_text(_metrics(15))
+        assert ts.merge(state, work) == dict(a=15, b=25)
 
 
 def test_probe_ridge_recovers_a_linear_offset_and_scores_noise_as_no_information():

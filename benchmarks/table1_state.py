@@ -1,0 +1,153 @@
+"""The tracked state of a chunked Table I run, in files small enough to travel one at a time.
+
+    python3 benchmarks/table1_state.py merge STATE_DIR WORK     # the tracked state -> a machine's work dir
+    python3 benchmarks/table1_state.py pack WORK OUT [--finished a,b] [--skip demos.npz,...]
+
+The state is ``run.tar.gz`` (the driver's files and every run directory that no later chunk resumes) and one
+``run_<method>.tar.gz`` per run that still holds checkpoints (its latest, and 0, the BC clone the driver
+evaluates at the end), or two (``run_<method>.clone.tar.gz`` holding checkpoint 0) where one would exceed
+MAX_FILE_BYTES. ``merge`` takes, per run directory, whichever of the tracked and the work copy has more
+iterations, so a state can reach a machine over several copies (``gpu_session.sh table1_stage``). It refuses
+to leave a run behind the tracked record (``STATE_DIR/<run>/metrics.jsonl``): a run left out of the copies
+would otherwise start again from its clone. Standard library only: it also runs where nothing is installed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+import sys
+import tarfile
+import tempfile
+from pathlib import Path
+
+MAIN = "run.tar.gz"
+MAX_FILE_BYTES = 15 * 2**20
+CLONE = "0"  # the checkpoint of the BC clone
+
+
+def iterations(run_dir: Path) -> int:
+    """RL iterations in a run directory's metrics.jsonl (its last row's; 0 without one)."""
+    path = run_dir / "metrics.jsonl"
+    if not path.is_file():
+        return 0
+    rows = [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
+    return max((int(r["iteration"]) for r in rows), default=0)
+
+
+def run_dirs(root: Path) -> list[Path]:
+    """The run directories (with a metrics.jsonl or config.json) directly under root."""
+    return sorted(p for p in root.iterdir() if p.is_dir() and any((p / f).is_file() for f in
+                                                                   ("metrics.jsonl", "config.json")))
+
+
+def state_files(state_dir: Path) -> list[Path]:
+    """The state's tarballs in state_dir: run.tar.gz first, then the per-run ones."""
+    main = [state_dir / MAIN] if (state_dir / MAIN).is_file() else []
+    return main + sorted(state_dir.glob("run_*.tar.gz"))
+
+
+def merge(state_dir: Path, work: Path, partial: bool = False) -> dict[str, int]:
+    """Unpacks state_dir's tarballs into work, run by run where the tarball's copy is further on (top-level
+    files where the tarball's runs are, in all, at least as far); returns {run: iterations} of work. Unless
+    ``partial`` (a copy of some of the files), a run of the tracked record that work lacks is an error."""
+    work.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory() as tmp:
+        carried = Path(tmp)
+        for f in state_files(state_dir):
+            with tarfile.open(f) as tar:
+                tar.extractall(carried, filter="data")
+        ahead = sum(map(iterations, run_dirs(carried))) >= sum(map(iterations, run_dirs(work)))
+        runs = run_dirs(carried)
+        for src in carried.iterdir():
+            dst = work / src.name
+            if src in runs:
+                if dst.exists() and iterations(dst) >= iterations(src):
+                    continue
+            elif not (ahead or not dst.exists()):
+                continue
+            if dst.is_dir():
+                shutil.rmtree(dst)
+            elif dst.exists():
+                dst.unlink()
+            shutil.move(str(src), dst)
+    done = {d.name: iterations(d) for d in run_dirs(work)}
+    behind = {} if partial else {d.name: n for d in run_dirs(state_dir) if (n := iterations(d)) > done.get(d.name, 0)}
+    if behind:
+        raise SystemExit("the tracked record is ahead of what reached this machine for "
+                         + ", ".join(f"{k} ({v} iterations, here {done.get(k, 0)})" for k, v in behind.items())
+                         + f": its state file ({', '.join(f'run_{k}.tar.gz' for k in behind)}) did not come; "
+                           "stage it first (gpu_session.sh table1_stage)")
+    return done
+
+
+def _checkpoints(run: Path) -> list[str]:
+    ckpt = run / "checkpoints"
+    return sorted((p.name for p in ckpt.iterdir() if p.name.isdigit()), key=int) if ckpt.is_dir() else []
+
+
+def _tar(path: Path, root: Path, names: list[str]) -> None:
+    with tarfile.open(path, "w:gz") as tar:
+        for name in names:
+            tar.add(root / name, arcname=name)
+
+
+def pack(work: Path, out: Path, finished: set[str] = frozenset(), skip: set[str] = frozenset()) -> list[Path]:
+    """Writes work's state to out: run.tar.gz with the top-level files (less ``skip``) and the finished runs
+    less their checkpoints, run_<run>.tar.gz for each other run with its latest checkpoint and checkpoint 0.
+    Returns the files written."""
+    out.mkdir(parents=True, exist_ok=True)
+    main: list[str] = []
+    written = []
+    for entry in sorted(work.iterdir()):
+        name = entry.name
+        if name in skip:
+            continue
+        if entry not in run_dirs(work):
+            main.append(name)
+            continue
+        files = [f"{name}/{p.name}" for p in sorted(entry.iterdir()) if p.name != "checkpoints"]
+        ckpts = [] if name in finished else _checkpoints(entry)
+        if not ckpts:
+            main += files
+            continue
+        keep = sorted({ckpts[-1]} | ({CLONE} & set(ckpts)), key=int)
+        path = out / f"run_{name}.tar.gz"
+        _tar(path, work, files + [f"{name}/checkpoints/{c}" for c in keep])
+        if path.stat().st_size > MAX_FILE_BYTES and len(keep) == 2:
+            _tar(path, work, files + [f"{name}/checkpoints/{keep[-1]}"])
+            clone = out / f"run_{name}.clone.tar.gz"
+            _tar(clone, work, [f"{name}/checkpoints/{CLONE}"])
+            written.append(clone)
+        written.append(path)
+    _tar(out / MAIN, work, main)
+    return [out / MAIN] + sorted(written)
+
+
+def main(argv: list[str] | None = None) -> None:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = p.add_subparsers(dest="cmd", required=True)
+    m = sub.add_parser("merge", help="the tracked state in STATE_DIR -> WORK")
+    m.add_argument("state_dir", type=Path)
+    m.add_argument("work", type=Path)
+    m.add_argument("--partial", action="store_true", help="STATE_DIR holds some of the state's files (staging)")
+    k = sub.add_parser("pack", help="WORK's state -> OUT")
+    k.add_argument("work", type=Path)
+    k.add_argument("out", type=Path)
+    k.add_argument("--finished", default="", help="comma list: runs no later chunk resumes (no checkpoints kept)")
+    k.add_argument("--skip", default="", help="comma list: top-level files not to pack (tracked on their own)")
+    args = p.parse_args(argv)
+    if args.cmd == "merge":
+        done = merge(args.state_dir, args.work, args.partial)
+        print(f"table1 state: {sum(done.values())} iterations over all runs ("
+              + ", ".join(f"{k} {v}" for k, v in done.items()) + ")")
+    else:
+        files = pack(args.work, args.out, set(filter(None, args.finished.split(","))),
+                     set(filter(None, args.skip.split(","))))
+        for f in files:
+            print(f"table1 state: {f.name} {f.stat().st_size / 2**20:.1f} MiB", file=sys.stdout)
+
+
+if __name__ == "__main__":
+    main()
