@@ -77,8 +77,8 @@ def merge(state_dir: Path, work: Path, partial: bool = False) -> dict[str, int]:
     if behind:
         raise SystemExit("the tracked record is ahead of what reached this machine for "
                          + ", ".join(f"{k} ({v} iterations, here {done.get(k, 0)})" for k, v in behind.items())
-                         + f": its state file ({', '.join(f'run_{k}.tar.gz' for k in behind)}) did not come; "
-                           "stage it first (gpu_session.sh table1_stage)")
+                         + f": the state files that hold them ({', '.join(f'run_{k}.tar.gz' for k in behind)}) "
+                           "did not reach it; stage them first (gpu_session.sh table1_stage)")
     return done
 
 

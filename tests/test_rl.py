@@ -279,3 +279,18 @@ def test_bc_regularisers_shrink_weights_and_the_clones_use_of_feature_noise():
     sensitivity = lambda p: float(jnp.abs(action_dist(nets, p, norm, pro, shifted)[0]
                                           - action_dist(nets, p, norm, pro, vis)[0]).mean())
     assert sensitivity(noisy) < 0.6 * sensitivity(plain), (sensitivity(noisy), sensitivity(plain))
+
+
+def test_a_restored_checkpoint_lowers_to_the_same_program_as_the_fresh_state(tmp_path):
+    """A resume must find its chunk program in jax's persistent compilation cache: the restored state
+    (orbax returns device-committed arrays) is placed as the fresh one, so both lower to the same text,
+    with the same values and the empty leaves kept."""
+    from interrep_mjx.rl.checkpoint import restore_state, save_state
+
+    fresh = {"w": jnp.arange(6.0).reshape(2, 3), "n": jnp.zeros((2,), jnp.int32), "empty": jnp.zeros((0,))}
+    save_state(tmp_path, 5, fresh)
+    step, restored = restore_state(tmp_path, fresh)
+    assert step == 5 and not any(x.committed for x in jax.tree.leaves(restored))
+    assert all(np.array_equal(a, b) for a, b in zip(jax.tree.leaves(fresh), jax.tree.leaves(restored)))
+    f = jax.jit(lambda s: s["w"].sum() + s["n"].sum() + s["empty"].sum())
+    assert f.lower(restored).as_text() == f.lower(fresh).as_text()

@@ -21,6 +21,7 @@ from pathlib import Path
 from typing import Any
 
 import jax
+import jax.numpy as jnp
 import numpy as np
 
 from interrep_mjx.quiet_orbax import quiet_orbax
@@ -104,7 +105,16 @@ def _pack(tree: Any) -> Any:
 
 
 def _unpack(tree: Any, like: Any) -> Any:
-    return jax.tree.map(lambda x, ref: ref if np.size(ref) == 0 else x, tree, like)
+    """The restored tree with like's empty leaves, and each leaf placed as like's: orbax returns arrays
+    committed to a device where fresh ones are not, and the two lower to different programs (so a resumed
+    run would never find its chunk program in jax's persistent compilation cache)."""
+    def leaf(x, ref):
+        if np.size(ref) == 0:
+            return ref
+        if isinstance(ref, jax.Array) and not ref.committed:
+            return jnp.asarray(np.asarray(x))
+        return x
+    return jax.tree.map(leaf, tree, like)
 
 
 def save_state(run_dir: Path, step: int, state: Any) -> None:
