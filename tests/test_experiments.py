@@ -105,6 +105,10 @@ def test_table1_runs_evaluates_and_resumes(tmp_path, demos, capsys):
     late = table1.main(argv + ["--max_minutes", "1e-9"])
     assert "out of time before evaluating proprio on grab_test" in capsys.readouterr().out
     assert not late["complete"] and late["methods"] == {} and not evaluated.exists()
+    # ... and with --eval_minutes, only with that much of it left: one cut off half way would be lost
+    late = table1.main(argv + ["--max_minutes", "30", "--eval_minutes", "30"])
+    assert "out of time before evaluating proprio on grab_test (it needs 30 min)" in capsys.readouterr().out
+    assert not late["complete"] and not evaluated.exists()
     evaluated.write_text(kept)
     # --teacher: the expert starts from a trained state run made on other objects (here t1's expert, on
     # another folder) and trains on for --expert_iters more iterations before its episodes become the demos

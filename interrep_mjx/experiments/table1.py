@@ -101,6 +101,9 @@ def parse_args(argv=None) -> argparse.Namespace:
     p.add_argument("--episodes", type=int, default=10, help="evaluation episodes per object and seed")
     p.add_argument("--no_second_set", action="store_true", help="skip the embedded procedural test set")
     p.add_argument("--max_minutes", type=float, default=None, help="stop after this wall time (resumable)")
+    p.add_argument("--eval_minutes", type=float, default=0.0,
+                   help="with --max_minutes: start an object set's evaluation only with this many minutes left "
+                        "(one cut off is lost; the next call makes it)")
     p.add_argument("--parallel", type=int, default=1,
                    help="train and evaluate up to this many methods at once, each in a process of its own")
     p.add_argument("--mem_fraction", type=float, default=0.9,
@@ -293,7 +296,7 @@ def advance_method(args, method: tuple[str, str, str], train_names: list[str], d
         saved = read_json(run / f"eval_{set_name}.json")
         if saved is not None and saved["iteration"] >= args.iters:
             continue
-        if out_of_time(left, f"evaluating {name} on {set_name}"):
+        if out_of_time(left, f"evaluating {name} on {set_name}", args.eval_minutes):
             return False
         flags = [str(run), "--objects", folder, "--episodes", str(args.episodes), "--name", set_name]
         flags += ["--extra_iterations", "0"] if 0 in saved_steps(run) else []
@@ -334,11 +337,13 @@ def run_children(args, names: list[str], left, codes: dict | None = None) -> dic
                             codes)
 
 
-def out_of_time(left, before: str) -> bool:
-    """Whether the call's time is up (left(): minutes left, None: no limit); says so, naming what is next."""
-    if left() is None or left() > 0:
+def out_of_time(left, before: str, need: float = 0.0) -> bool:
+    """Whether the call's time is up (left(): minutes left, None: no limit), or under ``need`` minutes are
+    left; says so, naming what is next."""
+    if left() is None or left() > need:
         return False
-    print(f"[table1] out of time before {before}; run the same command again to continue")
+    print(f"[table1] out of time before {before}{f' (it needs {need:g} min)' if need else ''}; run the same "
+          "command again to continue")
     return True
 
 
