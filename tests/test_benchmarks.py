@@ -219,6 +219,14 @@ def test_table1_state_merges_a_state_staged_over_two_copies_and_refuses_a_missin
         # a warm machine's copy further on stays
         (work / "a" / "metrics.jsonl").write_text(_metrics(15))
         assert ts.merge(state, work) == dict(a=15, b=25)
+        # a run's file over the size limit leaves its clone's checkpoint to a file of its own; both merge back
+        ts.MAX_FILE_BYTES = 1
+        split = tmp_path / "split"
+        names = sorted(p.name for p in ts.pack(tmp_path / "w", split))
+        assert names == ["run.tar.gz", "run_a.clone.tar.gz", "run_a.tar.gz", "run_b.clone.tar.gz", "run_b.tar.gz"]
+        assert [n for n in _names(split / "run_b.clone.tar.gz") if n.endswith("/state")] == ["b/checkpoints/0/state"]
+        assert ts.merge(split, tmp_path / "work2") == dict(a=10, b=25)
+        assert sorted(p.name for p in (tmp_path / "work2" / "b" / "checkpoints").iterdir()) == ["0", "25"]
 
 
 def test_probe_ridge_recovers_a_linear_offset_and_scores_noise_as_no_information():
