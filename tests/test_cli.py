@@ -289,3 +289,17 @@ def test_the_success_interval_is_binomial_for_one_seed_and_over_seeds_for_severa
     assert interval95([100.0], episodes=10) == (100.0, 0.0)
     mean, half = interval95([40.0, 60.0], episodes=100)
     assert mean == 50.0 and abs(half - 12.706 * 10) < 0.01  # s = 14.1, s / sqrt(2) = 10
+
+
+def test_a_resnet50_run_trains_on_its_2048_features(tmp_path):
+    """Fig. 4's encoder in the RL path: InterRep on ResNet-50 feature maps (2048 channels) trains one
+    iteration, and its run records the encoder it was made with (eval.py and resumes rebuild it from there)."""
+    run = tmp_path / "r50"
+    assert train_cli.main(["--feature", "interrep", "--encoder-kind", "resnet50", "--encoder", "random",
+                           "--num_envs", "4", "--horizon", "10", "--image_size", "32", "--iters", "1",
+                           "--bc_epochs", "1", "--no_bc_check", "--out", str(run)]) == 1
+    meta = json.loads((run / "checkpoints" / "1" / "default" / "_METADATA").read_text())["tree_metadata"]
+    vis = next(v for k, v in meta.items() if "'vis'" in k and "'kernel'" in k and "proj" in k)["value_metadata"]
+    assert vis["write_shape"][-2:] == [2048, 128]
+    assert json.loads((run / "config.json").read_text())["encoder_kind"] == "resnet50"
+    assert json.loads((run / "encoder.json").read_text())["source"] == "random init"
