@@ -49,8 +49,9 @@ def state_files(state_dir: Path) -> list[Path]:
 
 
 def merge(state_dir: Path, work: Path, partial: bool = False) -> dict[str, int]:
-    """Unpacks state_dir's tarballs into work, run by run where the tarball's copy is further on (top-level
-    files where the tarball's runs are, in all, at least as far); returns {run: iterations} of work. Unless
+    """Unpacks state_dir's tarballs into work, run by run where the tarball's copy is further on (at as many
+    iterations: the two copies' files together; top-level files where the tarball's runs are, in all, at least
+    as far); returns {run: iterations} of work. Unless
     ``partial`` (a copy of some of the files), a run of the tracked record that work lacks is an error."""
     work.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory() as tmp:
@@ -62,10 +63,12 @@ def merge(state_dir: Path, work: Path, partial: bool = False) -> dict[str, int]:
         runs = run_dirs(carried)
         for src in carried.iterdir():
             dst = work / src.name
-            if src in runs:
-                if dst.exists() and iterations(dst) >= iterations(src):
-                    continue
-            elif not (ahead or not dst.exists()):
+            if src in runs and dst in run_dirs(work) and iterations(dst) == iterations(src):
+                shutil.copytree(src, dst, dirs_exist_ok=True)  # the same run in two files: a clone file
+                continue
+            if src in runs and dst.exists() and iterations(dst) > iterations(src):
+                continue
+            if src not in runs and not (ahead or not dst.exists()):
                 continue
             if dst.is_dir():
                 shutil.rmtree(dst)
@@ -117,8 +120,8 @@ def pack(work: Path, out: Path, finished: set[str] = frozenset(), skip: set[str]
         _tar(path, work, files + [f"{name}/checkpoints/{c}" for c in keep])
         if path.stat().st_size > MAX_FILE_BYTES and len(keep) == 2:
             _tar(path, work, files + [f"{name}/checkpoints/{keep[-1]}"])
-            clone = out / f"run_{name}.clone.tar.gz"
-            _tar(clone, work, [f"{name}/checkpoints/{CLONE}"])
+            clone = out / f"run_{name}.clone.tar.gz"  # with the run's files: it merges as the same run
+            _tar(clone, work, files + [f"{name}/checkpoints/{CLONE}"])
             written.append(clone)
         written.append(path)
     _tar(out / MAIN, work, main)

@@ -227,6 +227,15 @@ def test_table1_state_merges_a_state_staged_over_two_copies_and_refuses_a_missin
         assert [n for n in _names(split / "run_b.clone.tar.gz") if n.endswith("/state")] == ["b/checkpoints/0/state"]
         assert ts.merge(split, tmp_path / "work2") == dict(a=10, b=25)
         assert sorted(p.name for p in (tmp_path / "work2" / "b" / "checkpoints").iterdir()) == ["0", "25"]
+        # ... also when the two files of a run reach the machine in separate copies, either first
+        for first in ("run_b.clone.tar.gz", "run_b.tar.gz"):
+            work3 = tmp_path / f"work3_{first}"
+            for name in (first, ({"run_b.clone.tar.gz", "run_b.tar.gz"} - {first}).pop()):
+                one = tmp_path / f"copy_{first}_{name}"
+                one.mkdir()
+                shutil.copy(split / name, one)
+                ts.merge(one, work3, partial=True)
+            assert sorted(p.name for p in (work3 / "b" / "checkpoints").iterdir()) == ["0", "25"]
 
 
 def test_probe_ridge_recovers_a_linear_offset_and_scores_noise_as_no_information():
