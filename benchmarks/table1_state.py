@@ -59,8 +59,8 @@ def merge(state_dir: Path, work: Path, partial: bool = False) -> dict[str, int]:
         for f in state_files(state_dir):
             with tarfile.open(f) as tar:
                 tar.extractall(carried, filter="data")
-        ahead = sum(map(iterations, run_dirs(carried))) >= sum(map(iterations, run_dirs(work)))
         runs = run_dirs(carried)
+        ahead = sum(map(iterations, runs)) >= sum(map(iterations, run_dirs(work)))
         for src in carried.iterdir():
             dst = work / src.name
             if src in runs and dst in run_dirs(work) and iterations(dst) == iterations(src):
