@@ -59,11 +59,11 @@ def merge(state_dir: Path, work: Path, partial: bool = False) -> dict[str, int]:
         for f in state_files(state_dir):
             with tarfile.open(f) as tar:
                 tar.extractall(carried, filter="data")
-        runs = run_dirs(carried)
-        ahead = sum(map(iterations, runs)) >= sum(map(iterations, run_dirs(work)))
+        runs, here = run_dirs(carried), run_dirs(work)  # each entry below is another name: ``here`` stays true
+        ahead = sum(map(iterations, runs)) >= sum(map(iterations, here))
         for src in carried.iterdir():
             dst = work / src.name
-            if src in runs and dst in run_dirs(work) and iterations(dst) == iterations(src):
+            if src in runs and dst in here and iterations(dst) == iterations(src):
                 shutil.copytree(src, dst, dirs_exist_ok=True)  # the same run in two files: a clone file
                 continue
             if src in runs and dst.exists() and iterations(dst) > iterations(src):
@@ -103,11 +103,12 @@ def pack(work: Path, out: Path, finished: set[str] = frozenset(), skip: set[str]
     out.mkdir(parents=True, exist_ok=True)
     main: list[str] = []
     written = []
+    runs = run_dirs(work)
     for entry in sorted(work.iterdir()):
         name = entry.name
         if name in skip:
             continue
-        if entry not in run_dirs(work):
+        if entry not in runs:
             main.append(name)
             continue
         files = [f"{name}/{p.name}" for p in sorted(entry.iterdir()) if p.name != "checkpoints"]
