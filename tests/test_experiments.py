@@ -190,3 +190,25 @@ def test_the_table_names_each_methods_encoder_weights(tmp_path):
     assert "Encoder weights: weights/vit_s16_mae_int8.npz (interrep); random init (interrep_resnet50)" in md
     assert "| interrep_resnet50 | 50.0 ± 10.0 | 50.0 | — |" in md
     assert json.loads((tmp_path / "table1.json").read_text())["encoders"] == result["encoders"]
+
+
+def test_the_table_says_how_dapg_moved_training_success(tmp_path):
+    """table1 reports each run's success under noise on its training objects over its first and last 5 RL
+    iterations, per seed, so a flat stage (DAPG adding nothing to the clone) reads from the table itself."""
+    rows = [dict(iteration=0)] + [dict(iteration=i, success_rate_per_seed=[0.1 + 0.01 * i, 0.2, 0.3 - 0.01 * i])
+                                  for i in range(1, 13)]
+    assert table1.training_change(rows[:10], 80) is None  # 9 iterations: under two windows
+    t = table1.training_change(rows, 80)
+    # seed 0: 11..15 % -> 18..22 %: +7; seed 1: +0; seed 2: -7; all three end at 20 %
+    assert t["iterations"] == 12 and t["window"] == 5
+    assert t["first"]["mean"] == pytest.approx((13 + 20 + 27) / 3)
+    assert t["change"]["mean"] == pytest.approx(0.0, abs=1e-9)
+    assert t["change"]["ci95"] == pytest.approx(4.302653 * 7 / 3 ** 0.5, rel=1e-5)  # t(2) x sd 7 / sqrt(3)
+    one = table1.training_change([dict(iteration=i, success_rate_per_seed=[0.5]) for i in range(1, 11)], 100)
+    assert one["change"]["mean"] == 0.0  # one seed: the interval of a difference of two rates of 500 episodes
+    assert one["change"]["ci95"] == pytest.approx(100 * 1.959964 * (2 * 0.25 / 500) ** 0.5)
+    cell = {"grab_test": dict(mean=50.0, ci95=10.0)}
+    result = dict(seeds=[0, 1, 2], iters=12, num_envs=80, episodes=1, complete=True, calls=1,
+                  minutes_by_device={"cpu": 1.0}, methods={"proprio": cell}, training={"proprio": t})
+    table1.write_table(tmp_path, result, ["grab_test"])
+    assert "| proprio | 12 | 20.0 ± 17.4 | 20.0 ± 0.0 | 0.0 ± 17.4 |" in (tmp_path / "table1.md").read_text()

@@ -252,8 +252,9 @@ def _run_table(args, t0: float, children: dict | None = None) -> dict:
         got = method_results(args.out / name, evals, args.iters)
         if got is not None:
             table[name], clones[name] = got
-    plot_curves(args.out, {name: read_metrics(args.out / name) for name, _, _ in methods
-                           if (args.out / name / "metrics.jsonl").is_file()}, args.out / "curves.png")
+    metrics = {name: read_metrics(args.out / name) for name, _, _ in methods
+               if (args.out / name / "metrics.jsonl").is_file()}
+    plot_curves(args.out, metrics, args.out / "curves.png")
     seeds = [int(s) for s in parse_names(args.seeds)]
     result = dict(split=dict(train=train_names, test=test_names), demos=str(demos), expert_iters=args.expert_iters,
                   teacher=args.teacher,
@@ -265,6 +266,8 @@ def _run_table(args, t0: float, children: dict | None = None) -> dict:
                   per_object={n: {s: {o["object"]: o["success"] for o in e["objects"]} for s, e in t.items()}
                               for n, t in table.items()},
                   encoders={n: e["source"] for n in table if (e := read_json(args.out / n / "encoder.json"))},
+                  training={n: c for n, rows in metrics.items()
+                            if (c := training_change(rows, args.num_envs)) is not None},
                   sets=[s for s, _, _ in evals])
     return result
 
@@ -423,6 +426,27 @@ def expert_demos(args, train_names: list[str], demos: Path, left) -> Path | None
     return out
 
 
+def training_change(rows: list[dict], trajectories: int, window: int = 5) -> dict | None:
+    """How DAPG moved a run's success under its noise on the training objects: the mean over its first and its
+    last ``window`` RL iterations (of ``trajectories`` episodes each), and their difference, each as mean and
+    95 % interval over seeds (%; one seed: the binomial interval, of the difference of two rates for the change),
+    from the metrics rows' ``success_rate_per_seed``; None before 2 x window iterations."""
+    from interrep_mjx.cli.evaluate import interval95
+    import numpy as np
+
+    per_seed = np.array([r["success_rate_per_seed"] for r in rows if r.get("iteration", 0) >= 1], float) * 100
+    if len(per_seed) < 2 * window:
+        return None
+    first, last = per_seed[:window].mean(0), per_seed[-window:].mean(0)  # (seeds,)
+    n = window * trajectories
+    cell = lambda v: dict(zip(("mean", "ci95"), interval95(v, n)))
+    change = cell(last - first)
+    if len(first) == 1:
+        p, q = first[0] / 100, last[0] / 100
+        change["ci95"] = float(100 * 1.959964 * np.sqrt((p * (1 - p) + q * (1 - q)) / n))
+    return dict(window=window, iterations=len(per_seed), first=cell(first), last=cell(last), change=change)
+
+
 def write_table(out: Path, result: dict, sets: list[str]) -> None:
     """<out>/table1.json and a Markdown table (ours, with the paper's numbers beside them)."""
     (out / "table1.json").write_text(json.dumps(result, indent=2))
@@ -448,6 +472,15 @@ def write_table(out: Path, result: dict, sets: list[str]) -> None:
                       "the run kept checkpoint 0 until its evaluation:", "",
                   "| method | " + " | ".join(sets) + " | average |", "|---" * (len(sets) + 2) + "|"]
         lines += [table_row(name, per_set, sets) for name, per_set in clones.items()]
+    training = result.get("training", {})
+    if training:
+        w = next(iter(training.values()))["window"]
+        lines += ["", f"DAPG on the training objects: success under the policy's noise (%), mean of the first and of "
+                      f"the last {w} iterations, and the change, each mean ± 95 % interval over seeds:", "",
+                  "| method | iterations | first | last | change |", "|---|---|---|---|---|"]
+        lines += [f"| {n} | {t['iterations']} | " + " | ".join(f"{t[k]['mean']:.1f} ± {t[k]['ci95']:.1f}"
+                                                          for k in ("first", "last", "change")) + " |"
+                  for n, t in training.items()]
     print("\n".join(lines))
     lines += per_object_lines(result.get("per_object", {}), sets)
     (out / "table1.md").write_text("\n".join(lines) + "\n")
