@@ -6,7 +6,9 @@
 The state is ``run.tar.gz`` (the driver's files and every run directory that no later chunk resumes) and one
 ``run_<method>.tar.gz`` per run that still holds checkpoints (its latest, and 0, the BC clone the driver
 evaluates at the end), or two (``run_<method>.clone.tar.gz`` holding checkpoint 0) where one would exceed
-MAX_FILE_BYTES. ``merge`` takes, per run directory, whichever of the tracked and the work copy has more
+MAX_FILE_BYTES; where that makes more than MAX_FILES files, the smallest are joined two by two while the
+pair fits MAX_FILE_BYTES (a file's name says which it holds; ``merge`` reads the runs from the files' contents).
+``merge`` takes, per run directory, whichever of the tracked and the work copy has more
 iterations, so a state can reach a machine over several copies (``gpu_session.sh table1_stage``). It refuses
 to leave a run behind the tracked record (``STATE_DIR/<run>/metrics.jsonl``): a run left out of the copies
 would otherwise start again from its clone. Standard library only: it also runs where nothing is installed.
@@ -24,6 +26,7 @@ from pathlib import Path
 
 MAIN = "run.tar.gz"
 MAX_FILE_BYTES = 15 * 2**20
+MAX_FILES = 7  # state files a chunk brings back beside its log (8 files in all)
 CLONE = "0"  # the checkpoint of the BC clone
 
 
@@ -126,7 +129,30 @@ def pack(work: Path, out: Path, finished: set[str] = frozenset(), skip: set[str]
             written.append(clone)
         written.append(path)
     _tar(out / MAIN, work, main)
-    return [out / MAIN] + sorted(written)
+    return [out / MAIN] + sorted(_join_smallest(written, MAX_FILES - 1))
+
+
+def _join_smallest(files: list[Path], limit: int) -> list[Path]:
+    """files, the two smallest joined into one tarball while there are more than limit and the pair fits
+    MAX_FILE_BYTES (named run_<first>.<second>.tar.gz after the two it replaces); warns where it cannot."""
+    files = list(files)
+    while len(files) > limit:
+        a, b = sorted(files, key=lambda f: f.stat().st_size)[:2]
+        if a.stat().st_size + b.stat().st_size > MAX_FILE_BYTES:
+            print(f"table1 state: WARNING: {len(files) + 1} state files, more than the {limit + 1} a call returns, "
+                  "and no two of them fit one file; run fewer methods at once", file=sys.stderr)
+            break
+        stem = lambda f: f.name.removeprefix("run_").removesuffix(".tar.gz")
+        joined = a.with_name(f"run_{stem(a)}.{stem(b)}.tar.gz")
+        with tarfile.open(joined, "w:gz") as out:
+            for part in (a, b):
+                with tarfile.open(part) as tar:
+                    for m in tar.getmembers():
+                        out.addfile(m, tar.extractfile(m) if m.isfile() else None)
+        a.unlink()
+        b.unlink()
+        files = [f for f in files if f not in (a, b)] + [joined]
+    return files
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -194,7 +194,7 @@ def test_table1_chunk_keeps_demos_apart_and_refuses_to_go_back(pc, tmp_path):
         pc.take_table1_chunk(_table1_chunk(tmp_path / "c3", dict(interrep=60), demos=False), dest)
 
 
-def test_table1_state_merges_a_state_staged_over_two_copies_and_refuses_a_missing_run(tmp_path):
+def test_table1_state_merges_a_state_staged_over_two_copies_and_refuses_a_missing_run(tmp_path, capsys):
     """A state that reaches the machine in two copies (run_a, then run_b beside the main file) merges into
     the same work directory as one copy; a work copy further on is kept; a run whose file never came is an
     error, not a silent restart from its clone."""
@@ -236,6 +236,18 @@ def test_table1_state_merges_a_state_staged_over_two_copies_and_refuses_a_missin
                 shutil.copy(split / name, one)
                 ts.merge(one, work3, partial=True)
             assert sorted(p.name for p in (work3 / "b" / "checkpoints").iterdir()) == ["0", "25"]
+        # more files than a call returns: the smallest are joined while a pair fits one file, else a warning
+        ts.MAX_FILES = 2  # run.tar.gz and one more
+        capsys.readouterr()
+        assert len(ts.pack(tmp_path / "w", tmp_path / "few")) == 5  # no two files fit in 1 byte
+        assert "WARNING: 5 state files, more than the 2 a call returns" in capsys.readouterr().err
+        ts.MAX_FILE_BYTES = 15 * 2**20
+        joined = ts.pack(tmp_path / "w", tmp_path / "joined")
+        assert len(joined) == 2 and joined[0].name == "run.tar.gz"  # run_a's and run_b's files: one file
+        assert joined[1].name in ("run_a.b.tar.gz", "run_b.a.tar.gz")
+        assert sorted(p.name for p in (tmp_path / "joined").iterdir()) == sorted(p.name for p in joined)
+        assert ts.merge(tmp_path / "joined", tmp_path / "work4") == dict(a=10, b=25)
+        assert sorted(p.name for p in (tmp_path / "work4" / "b" / "checkpoints").iterdir()) == ["0", "25"]
 
 
 def test_probe_ridge_recovers_a_linear_offset_and_scores_noise_as_no_information():
