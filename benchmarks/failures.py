@@ -16,7 +16,11 @@ Every episode gets the first outcome that fits:
   drifted       reached the target, still lifted at the end, but off it
 Per object: the count of each outcome, and the median of the episode's highest lift [m], its first step at the
 target and its steps at the target. Physics restarts are counted apart (a restarted episode keeps its outcome).
-Every failed episode is listed with its highest and final lift, its first step at the target and its steps there.
+Every failed episode is listed with its highest and final lift, its first step at the target and its steps there,
+and with how the hand went up: the highest rise of the arm's vertical slide [m] and the mean number of hand parts
+on the object over the steps with the hand 5 cm or more above its start (a hand that rose as in a success while
+that count fell lost its grip). ``--set env.KEY=VALUE`` replays the run under another env setting (e.g.
+``env.max_geom_pairs=-1``: exact contacts) on the same placements.
 """
 
 from __future__ import annotations
@@ -31,12 +35,14 @@ import jax.numpy as jnp
 import numpy as np
 
 from interrep_mjx.cli.common import add_object_flags, check_object_flags
+from interrep_mjx.envs.hands import hand_spec
 from interrep_mjx.rl import checkpoint as ck
 from interrep_mjx.rl.rollout import collect
-from interrep_mjx.runs import load_run, object_overrides
+from interrep_mjx.runs import load_run, object_overrides, parse_override
 
 OUTCOMES = ("success", "no_grip", "not_lifted", "missed", "dropped", "too_late", "drifted")
 LIFTED = 0.02  # [m]
+RAISED = 0.05  # [m]: the hand's rise above which its grip is counted
 
 
 def outcomes(metrics: dict, success: np.ndarray) -> dict:
@@ -58,6 +64,16 @@ def outcomes(metrics: dict, success: np.ndarray) -> dict:
                 restarts=np.asarray(metrics["physics_reset"]).sum(0))
 
 
+def hand_lift(qpos: np.ndarray, contacts: np.ndarray, z_joint: int) -> dict:
+    """How the hand went up in each episode: qpos (T, B, nq), contacts (T, B) hand parts on the object, z_joint
+    the qpos index of the arm's vertical slide. dict(hand_rise_max (B,) [m], held_raised (B,): the mean
+    contacts over the steps with the hand RAISED or more above its start, NaN where it never got there)."""
+    rise = qpos[:, :, z_joint] - qpos[0, :, z_joint]
+    raised = rise >= RAISED
+    held = np.where(raised.any(0), (contacts * raised).sum(0) / np.maximum(raised.sum(0), 1), np.nan)
+    return dict(hand_rise_max=rise.max(0), held_raised=held)
+
+
 def add_episode_flags(p: argparse.ArgumentParser) -> None:
     """The flags of ``rollout``: the run, its objects, episodes per object, seed, checkpoint, noise."""
     p.add_argument("run", help="run directory written by train.py (a grasp task)")
@@ -68,6 +84,8 @@ def add_episode_flags(p: argparse.ArgumentParser) -> None:
     p.add_argument("--stochastic", action="store_true",
                    help="sample the policy's actions (its mean plus its own noise, as in training) instead of "
                         "taking the mean: what the noise alone changes on the same placements")
+    p.add_argument("--set", action="append", default=[], metavar="env.KEY=VALUE",
+                   help="replay under another env setting (repeatable), e.g. --set env.max_geom_pairs=-1")
     p.add_argument("--encoder_dtype", choices=("float32", "bfloat16"), default=None,
                    help="the encoder's precision (default: the backend's, bf16 on a GPU and fp32 on a CPU)")
 
@@ -85,6 +103,19 @@ def rollout(p: argparse.ArgumentParser, args: argparse.Namespace, keep_state: bo
         raise SystemExit(f"{run}: no checkpoint yet")
     overrides = {**(object_overrides(args.objects, args.object_names) or {}),
                  **({"encoder_dtype": args.encoder_dtype} if args.encoder_dtype else {})}
+    env_set = {}
+    for item in args.set:
+        try:
+            target, path, value = parse_override(item)
+        except ValueError as e:
+            p.error(str(e))
+        if target != "env":
+            p.error(f"--set {item!r}: only env.KEY=VALUE changes a replay")
+        env_set[path] = value
+    args.env_set = env_set  # parsed, for the result
+    if env_set:
+        recorded = ck.read_config(run).get("overrides", {})
+        overrides["overrides"] = {**recorded, "env": {**recorded.get("env", {}), **env_set}}
     loaded = load_run(run, overrides, log=lambda m: print(f"[{p.prog}] {m}"), iteration=args.iteration)
     env, observer, fns, aux, config = loaded["env"], loaded["observer"], loaded["fns"], loaded["aux"], loaded["config"]
     if not hasattr(env, "bank"):
@@ -107,6 +138,8 @@ def main(argv=None) -> dict:
     loaded, names, obj, trs = rollout(p, args)
     env, config, run = loaded["env"], loaded["config"], Path(args.run)
     ep = outcomes(trs.metrics, np.asarray(trs.success[-1]))
+    z_joint = hand_spec(config["hand"])["arm_ik_joints"][2]  # qpos index of the arm's vertical slide
+    up = hand_lift(np.asarray(trs.qpos), np.asarray(trs.metrics["num_contacts_hand_object"]), z_joint)
     rows = []
     for i, n in enumerate(names):
         m = obj == i
@@ -117,15 +150,19 @@ def main(argv=None) -> dict:
                          median_near_steps=float(np.median(ep["near_steps"][reached])) if reached.any() else None,
                          restarts=int(ep["restarts"][m].sum())))
     total = {k: int((ep["outcome"] == k).sum()) for k in OUTCOMES}
+    median = lambda v: float(np.nanmedian(v)) if np.isfinite(v).any() else None
     failed = [dict(object=names[obj[b]], episode=int(b % args.episodes), outcome=str(ep["outcome"][b]),
                    max_lift=float(ep["max_lift"][b]), end_lift=float(ep["end_lift"][b]),
-                   first_near=int(ep["first_near"][b]), near_steps=int(ep["near_steps"][b]))
+                   first_near=int(ep["first_near"][b]), near_steps=int(ep["near_steps"][b]),
+                   hand_rise_max=float(up["hand_rise_max"][b]), held_raised=median(up["held_raised"][b:b + 1]))
               for b in np.flatnonzero(ep["outcome"] != "success")]
+    how = {k: dict(episodes=int(m.sum()), **{f: median(up[f][m]) for f in up})
+           for k in OUTCOMES if (m := ep["outcome"] == k).any()}
     result = dict(device=_common.device_info(), run=str(run), iteration=loaded["iteration"],
                   feature=config["feature"], episodes=args.episodes, seed=args.seed,
                   stochastic=args.stochastic, horizon=env.horizon,
-                  success_steps=int(env.config.success_steps), lifted_m=LIFTED, total=total, objects=rows,
-                  failed=failed)
+                  success_steps=int(env.config.success_steps), lifted_m=LIFTED, raised_m=RAISED,
+                  env_set=args.env_set, total=total, hand_by_outcome=how, objects=rows, failed=failed)
     name = Path(args.objects).name if args.objects else "train_objects"
     path = Path(args.out) if args.out else run / f"failures_{name}.json"
     path.write_text(json.dumps(result, indent=2))
@@ -136,6 +173,10 @@ def main(argv=None) -> dict:
         print(f"| {r['object']} | " + " | ".join(str(r[k]) for k in OUTCOMES) +
               f" | {100 * r['median_max_lift']:.1f} | {fmt(r['median_first_near'])} | {fmt(r['median_near_steps'])} |")
     print("| all | " + " | ".join(str(total[k]) for k in OUTCOMES) + " | | | |")
+    for k, h in how.items():
+        held = "-" if h["held_raised"] is None else f"{h['held_raised']:.2f}"
+        print(f"{k}: {h['episodes']} episodes, median hand rise {100 * h['hand_rise_max']:.1f} cm, hand parts on the "
+              f"object while raised {held}")
     print(f"wrote {path}")
     return result
 

@@ -265,3 +265,17 @@ def test_probe_ridge_recovers_a_linear_offset_and_scores_noise_as_no_information
         noise = rng.normal(size=(4000, 3)) * 0.03
         bad = probe._scores(noise[2000:], probe._predict(probe._ridge(x[:2000], noise[:2000], 1.0), x[2000:]))
         assert all(abs(r) < 0.02 for r in bad["r2"]) and all(2.8 < e < 3.2 for e in bad["spread_cm"])
+
+
+def test_failures_hand_lift_counts_the_grip_only_while_the_hand_is_raised():
+    """failures.py's hand_lift: the arm slide's highest rise, and the mean hand parts on the object over the steps
+    with the hand >= 5 cm up (NaN where it never rose that far), which tells a lost grip from a hand that stayed."""
+    import numpy as np
+    with _benchmark_script("failures") as failures:
+        qpos = np.zeros((4, 2, 5))
+        qpos[:, 0, 2] = [0.1, 0.13, 0.16, 0.2]   # rises 3, 6, 10 cm from its start
+        qpos[:, 1, 2] = [0.0, 0.01, 0.02, 0.03]  # never 5 cm up
+        contacts = np.array([[4, 0], [3, 1], [2, 1], [0, 1]], float)
+        up = failures.hand_lift(qpos, contacts, 2)
+        assert up["hand_rise_max"] == pytest.approx([0.1, 0.03])
+        assert up["held_raised"][0] == pytest.approx(1.0) and np.isnan(up["held_raised"][1])  # steps 2-3: 2, 0
