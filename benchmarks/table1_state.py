@@ -6,8 +6,9 @@
 The state is ``run.tar.gz`` (the driver's files and every run directory that no later chunk resumes) and one
 ``run_<method>.tar.gz`` per run that still holds checkpoints (its latest, and 0, the BC clone the driver
 evaluates at the end), or two (``run_<method>.clone.tar.gz`` holding checkpoint 0) where one would exceed
-MAX_FILE_BYTES; where that makes more than MAX_FILES files, the smallest are joined two by two while the
-pair fits MAX_FILE_BYTES (a file's name says which it holds; ``merge`` reads the runs from the files' contents).
+MAX_FILE_BYTES; where that makes more than MAX_FILES files, the smallest is joined with the largest that fits
+beside it in MAX_FILE_BYTES, until few enough are left (a file's name says which it holds; ``merge`` reads the runs
+from the files' contents).
 ``merge`` takes, per run directory, whichever of the tracked and the work copy has more
 iterations, so a state can reach a machine over several copies (``gpu_session.sh table1_stage``). It refuses
 to leave a run behind the tracked record (``STATE_DIR/<run>/metrics.jsonl``): a run left out of the copies
@@ -133,15 +134,19 @@ def pack(work: Path, out: Path, finished: set[str] = frozenset(), skip: set[str]
 
 
 def _join_smallest(files: list[Path], limit: int) -> list[Path]:
-    """files, the two smallest joined into one tarball while there are more than limit and the pair fits
-    MAX_FILE_BYTES (named run_<first>.<second>.tar.gz after the two it replaces); warns where it cannot."""
+    """files, joined two at a time while there are more than limit: the smallest with the largest other that fits
+    MAX_FILE_BYTES beside it (into run_<first>.<second>.tar.gz, named after the two it replaces); warns where
+    none fits."""
     files = list(files)
+    size = lambda f: f.stat().st_size
     while len(files) > limit:
-        a, b = sorted(files, key=lambda f: f.stat().st_size)[:2]
-        if a.stat().st_size + b.stat().st_size > MAX_FILE_BYTES:
+        a = min(files, key=size)
+        fits = [f for f in files if f != a and size(a) + size(f) <= MAX_FILE_BYTES]
+        if not fits:
             print(f"table1 state: WARNING: {len(files) + 1} state files, more than the {limit + 1} a call returns, "
                   "and no two of them fit one file; run fewer methods at once", file=sys.stderr)
             break
+        b = max(fits, key=size)
         stem = lambda f: f.name.removeprefix("run_").removesuffix(".tar.gz")
         joined = a.with_name(f"run_{stem(a)}.{stem(b)}.tar.gz")
         with tarfile.open(joined, "w:gz") as out:
