@@ -279,3 +279,21 @@ def test_failures_hand_lift_counts_the_grip_only_while_the_hand_is_raised():
         up = failures.hand_lift(qpos, contacts, 2)
         assert up["hand_rise_max"] == pytest.approx([0.1, 0.03])
         assert up["held_raised"][0] == pytest.approx(1.0) and np.isnan(up["held_raised"][1])  # steps 2-3: 2, 0
+
+
+def test_table1_state_joins_the_smallest_file_with_the_largest_that_fits_beside_it(tmp_path):
+    """Too many state files for one call: the smallest joins the largest file it fits beside (not the next
+    smallest, which can leave no pair that fits), and the joined file holds both files' members."""
+    import os
+    with _benchmark_script("table1_state") as ts:
+        files = []
+        for name, kib in (("a", 1), ("b", 2), ("c", 3)):
+            raw = tmp_path / name
+            raw.write_bytes(os.urandom(kib * 1024))  # random bytes: gzip keeps their size
+            files.append(tmp_path / f"run_{name}.tar.gz")
+            with tarfile.open(files[-1], "w:gz") as tar:
+                tar.add(raw, arcname=f"{name}/x")
+        ts.MAX_FILE_BYTES = 5 * 1024  # a and c fit (about 4.4 KiB with their headers), b and c do not
+        out = ts._join_smallest(files, 2)
+        assert sorted(p.name for p in out) == ["run_a.c.tar.gz", "run_b.tar.gz"]
+        assert sorted(_names(tmp_path / "run_a.c.tar.gz")) == ["a/x", "c/x"]
