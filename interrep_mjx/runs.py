@@ -353,13 +353,16 @@ def object_overrides(objects: str | None, object_names: str | None) -> dict | No
 
 
 def load_run(run_dir: str | Path, overrides: dict | None = None, log=lambda m: None,
-             iteration: int | None = None) -> dict:
+             iteration: int | None = None, demos: str | Path | None = None) -> dict:
     """A trained run, rebuilt and restored: dict(config, env, observer, fns, runners (seeds, ...),
     aux (encoder variables), iteration). overrides: config entries to change (e.g. objects);
-    iteration: that checkpoint (0: the BC'd policy), else the latest."""
+    iteration: that checkpoint (0: the BC'd policy), else the latest; demos: a demo file for the train
+    functions' demo term (default: none, so DAPG's surrogate is its RL term alone)."""
     from interrep_mjx.rl import checkpoint as ck
     run_dir = Path(run_dir)
-    config = {**ck.read_config(run_dir), **(overrides or {}), "no_demos": True}  # no demos needed
+    config = {**ck.read_config(run_dir), **(overrides or {}), "no_demos": demos is None}
+    if demos is not None:
+        config["demos"] = str(demos)
     env, observer, fns, _, aux, _, _ = build(config, run_dir, log)
     like, _ = init_runners(fns, observer, env, None, aux, config["seeds"], 0, 0.0, log)
     step, runners = ck.restore_state(run_dir, like, iteration)

@@ -14,7 +14,8 @@ import pytest
 
 BENCHMARKS = str(Path(__file__).resolve().parents[1] / "benchmarks")
 # examples/ has a _common too
-_SCRIPT_MODULES = ("_common", "physics", "profile_physics", "protocol_chunk", "table1_state", "failures", "probe")
+_SCRIPT_MODULES = ("_common", "physics", "profile_physics", "protocol_chunk", "table1_state", "failures", "probe",
+                   "gradient_noise")
 
 
 @contextlib.contextmanager
@@ -297,3 +298,28 @@ def test_table1_state_joins_the_smallest_file_with_the_largest_that_fits_beside_
         out = ts._join_smallest(files, 2)
         assert sorted(p.name for p in out) == ["run_a.c.tar.gz", "run_b.tar.gz"]
         assert sorted(_names(tmp_path / "run_a.c.tar.gz")) == ["a/x", "c/x"]
+
+
+def test_gradient_noise_recovers_the_noise_scale_of_known_gradients():
+    """K noisy estimates mu + e (e ~ N(0, c / n) per coordinate, P coordinates) have the noise scale
+    n tr(Sigma_n) / |mu|^2 = P c; the estimate finds it, pooling by two halves the noise, a step along each
+    batch's own gradient keeps the share |mu|^2 / (|mu|^2 + tr(Sigma_n)) of its gain on other batches, and
+    pure noise shows no signal and no held-out gain."""
+    import numpy as np
+    with _benchmark_script("gradient_noise") as gn:
+        rng = np.random.default_rng(0)
+        k, p, n, c = 32, 4000, 80, 0.05  # noise scale P c = 200 trajectories
+        mu = np.zeros(p)
+        mu[0] = 1.0
+        v = mu + rng.normal(0, np.sqrt(c / n), (k, p))
+        s = gn.noise_scale(v, n)
+        assert s["b_noise"] == pytest.approx(p * c, rel=0.15)
+        assert s["cos"] == pytest.approx(1 / (1 + p * c / n), abs=0.05)
+        assert s["cos_predicted_at"]["512"] == pytest.approx(1 / (1 + p * c / 512), abs=0.05)
+        s2 = gn.noise_scale(gn.pooled(v, 2), 2 * n)
+        assert s2["noise"] == pytest.approx(s["noise"] / 2, rel=0.15)
+        assert gn.held_out_gain(v, v) == pytest.approx(1 / (1 + p * c / n), abs=0.05)
+        noise = rng.normal(0, np.sqrt(c / n), (k, p))
+        assert abs(gn.held_out_gain(noise, noise)) < 0.05
+        pure = gn.noise_scale(noise, n)
+        assert pure["b_noise"] is None or pure["b_noise"] > 20 * p * c

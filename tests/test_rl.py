@@ -10,6 +10,7 @@ from interrep_mjx.envs.point import PointReach
 from interrep_mjx.rl import Demos, Observer, default_config, make_train
 from interrep_mjx.rl.networks import gaussian_kl, init_params, log_prob, make_networks, policy_dist
 from interrep_mjx.rl.npg import conjugate_gradient, fisher_vector_product
+from interrep_mjx.rl.rollout import collect
 from jax.flatten_util import ravel_pytree
 
 
@@ -110,6 +111,31 @@ def test_dapg_can_move_the_projections_too(point):
         kl, ret = np.asarray(m["kl"]), np.asarray(m["episode_return"])
         assert (np.abs(kl[5:] / fns.npg_delta - 1) < 0.5).mean() > 0.9, kl
         assert ret[-5:].mean() > ret[:5].mean() + 15, (train_proj, ret)
+
+
+def test_gradients_give_the_step_the_update_takes(point):
+    """fns.gradients on the batch that fns.update collects gives the very step the update applies to the
+    policy head and log-std; the surrogate's gradient is its RL term's plus the demo weight times the demos'
+    log-likelihood gradient, and with the demo term the step differs from the RL term's alone."""
+    env, obs = point
+    demos = _point_demos(env)
+    cfg = default_config()
+    cfg.update(num_envs=16, hidden=(32,))
+    fns = make_train(cfg, env, obs, demos)
+    runner = fns.init(jax.random.PRNGKey(0))
+    _, k_roll, _ = jax.random.split(runner.key, 3)  # update's split of the runner's key
+    trs, _ = collect(env, obs, fns.nets, runner.params, runner.norm, k_roll, cfg.num_envs)
+    d = jax.jit(fns.gradients)(runner, trs)
+    new, m = jax.jit(fns.update)(runner)
+    theta0, _ = ravel_pytree({k: runner.params[k] for k in ("pi", "log_std")})
+    theta1, _ = ravel_pytree({k: new.params[k] for k in ("pi", "log_std")})
+    np.testing.assert_allclose(np.asarray(theta1 - theta0), np.asarray(d["step"]), rtol=1e-4, atol=1e-7)
+    np.testing.assert_allclose(float(d["step_size"]), float(m["step_size"]), rtol=1e-5)
+    assert float(d["w_demo"]) == pytest.approx(cfg.lambda0)
+    demo_grad = np.asarray(d["g"] - d["g_rl"])
+    assert np.linalg.norm(demo_grad) > 1e-3 * np.linalg.norm(np.asarray(d["g"]))
+    cos = float(d["step"] @ d["step_rl"]) / float(jnp.linalg.norm(d["step"]) * jnp.linalg.norm(d["step_rl"]))
+    assert cos < 0.9999, cos
 
 
 class _HiddenTarget(PointReach):

@@ -111,6 +111,7 @@ class TrainFns:
     update: Callable
     train: Callable
     evaluate: Callable
+    gradients: Callable  # (runner, trs) -> DAPG's direction on that batch, without updating
     nets: Networks
     log_std0: jax.Array  # (A,) the policy's initial log-std (initial_log_std)
     npg_delta: float     # NPG's KL step (npg_step_size)
@@ -262,7 +263,10 @@ def make_train(config: ml_collections.ConfigDict, env, observer: Observer, demos
         adv, ret = gae(trs.reward, v, trs.done, cfg.gamma, cfg.gae_lambda, trunc)
         return adv, ret, v, t
 
-    def _dapg(runner: RunnerState, trs, k_vf):
+    def _npg_problem(runner: RunnerState, trs) -> dict:
+        """One batch's NPG problem: the flat parameters theta0 (P,) that NPG moves, with_theta (theta ->
+        params), the surrogate and its RL term alone (theta -> scalar), mean_kl (theta -> scalar), the
+        demo weight, and the batch flattened to (T B, ...) rows (features, returns, values, times, inputs)."""
         params, norm = runner.params, runner.norm
         feat = jax.lax.stop_gradient(features(nets, params, norm, trs.pro, trs.vis))  # (T, B, F)
         priv = standardise_batch(trs.priv)
@@ -288,16 +292,22 @@ def make_train(config: ml_collections.ConfigDict, env, observer: Observer, demos
             p = with_theta(theta)
             return policy_dist(nets, p, features(nets, p, norm, pro, vis) if cfg.dapg_train_projection else frozen)
 
-        def surrogate(theta):
+        def rl_samples(theta):
             mean, log_std = dist(theta, pro_f, vis_f, feat_f)
-            lp = log_prob(mean, log_std, act_f)
+            return log_prob(mean, log_std, act_f) * adv_w  # (T B,)
+
+        def rl_term(theta):
+            return jnp.mean(rl_samples(theta))
+
+        def surrogate(theta):
+            rl = rl_samples(theta)
             if not use_demos:
-                return jnp.mean(lp * adv_w)
+                return jnp.mean(rl)
             mean_d, log_std_d = dist(theta, demos.pro, demos.vis, dfeat)
             lp_d = log_prob(mean_d, log_std_d, demos.action)
             if cfg.demo_term == "pooled":  # one mean over both sets, per-demo-sample weight w * max(A)
-                return jnp.mean(jnp.concatenate([lp * adv_w, lp_d * w_demo * adv_w.max()]))
-            return jnp.mean(lp * adv_w) + w_demo * jnp.mean(lp_d)
+                return jnp.mean(jnp.concatenate([rl, lp_d * w_demo * adv_w.max()]))
+            return jnp.mean(rl) + w_demo * jnp.mean(lp_d)
 
         mean0, log_std0 = policy_dist(nets, params, feat_f)
         mean0, log_std0 = jax.lax.stop_gradient(mean0), jax.lax.stop_gradient(log_std0)
@@ -306,9 +316,36 @@ def make_train(config: ml_collections.ConfigDict, env, observer: Observer, demos
             mean, log_std = dist(theta, pro_f, vis_f, feat_f)
             return jnp.mean(gaussian_kl(mean0, log_std0, mean, log_std))
 
+        return dict(theta0=theta0, with_theta=with_theta, surrogate=surrogate, rl_term=rl_term, mean_kl=mean_kl,
+                    w_demo=w_demo, feat_f=feat_f, priv_f=priv_f, t_f=t_f, ret_f=ret_f, v_f=v_f, pro_f=pro_f, vis_f=vis_f)
+
+    def _npg_direction(pb: dict, g: jax.Array) -> tuple[jax.Array, dict]:
+        """NPG's step for the gradient g (P,) of the problem pb (_npg_problem) at the KL step npg_delta."""
+        return npg_step(g, fisher_vector_product(pb["mean_kl"], pb["theta0"], cfg.cg_damping), npg_delta,
+                        cfg.cg_iters)
+
+    def gradients(runner: RunnerState, trs) -> dict:
+        """DAPG's direction on one batch of trajectories (trs, as ``collect`` gives them), without updating:
+        g, the surrogate's gradient (P,) over NPG's parameters (ravelled policy head and log-std), g_rl its
+        RL term's alone, step and step_rl the NPG steps of both (step_size, step_size_rl: their KL scalings),
+        the demo weight and the value's explained variance on the batch; for diagnostics of the gradient's noise (benchmarks/gradient_noise.py)."""
+        if cfg.algo != "dapg":
+            raise ValueError("gradients: DAPG's direction; this config's algo is " + repr(cfg.algo))
+        pb = _npg_problem(runner, trs)
+        g, g_rl = jax.grad(pb["surrogate"])(pb["theta0"]), jax.grad(pb["rl_term"])(pb["theta0"])
+        step, info = _npg_direction(pb, g)
+        step_rl, info_rl = _npg_direction(pb, g_rl)
+        return dict(g=g, g_rl=g_rl, step=step, step_rl=step_rl, step_size_rl=info_rl["step_size"],
+                    w_demo=pb["w_demo"], explained_variance=explained_variance(pb["v_f"], pb["ret_f"]), **info)
+
+    def _dapg(runner: RunnerState, trs, k_vf):
+        params, norm = runner.params, runner.norm
+        pb = _npg_problem(runner, trs)
+        theta0, with_theta, surrogate, mean_kl = pb["theta0"], pb["with_theta"], pb["surrogate"], pb["mean_kl"]
+        feat_f, priv_f, t_f, ret_f, v_f, pro_f, vis_f = (pb[k] for k in ("feat_f", "priv_f", "t_f", "ret_f", "v_f",
+                                                                          "pro_f", "vis_f"))
         g = jax.grad(surrogate)(theta0)
-        step, info = npg_step(g, fisher_vector_product(mean_kl, theta0, cfg.cg_damping),
-                              npg_delta, cfg.cg_iters)
+        step, info = _npg_direction(pb, g)
         theta1 = theta0 + step
         kl = mean_kl(theta1)
         if cfg.dapg_train_projection:  # the value is fitted on the features the next rollout will see
@@ -321,7 +358,7 @@ def make_train(config: ml_collections.ConfigDict, env, observer: Observer, demos
         opt_state = _select(ok, opt_state, runner.opt_state)
         v_fit = value(nets, {"v": v_new}, vin_f, t_f)
         metrics = dict(kl=kl, vf_loss=vf_loss, surrogate=surrogate(theta0), nan_skipped=1.0 - ok,
-                       demo_weight=w_demo, explained_variance=explained_variance(v_f, ret_f),
+                       demo_weight=pb["w_demo"], explained_variance=explained_variance(v_f, ret_f),
                        explained_variance_after_fit=explained_variance(v_fit, ret_f), **info)
         return params, opt_state, norm, metrics
 
@@ -389,4 +426,4 @@ def make_train(config: ml_collections.ConfigDict, env, observer: Observer, demos
                          deterministic=True, aux=aux, starts=starts, progress=progress)
         return trs.success[-1], trs.reward.sum(0)
 
-    return TrainFns(init, update, train, evaluate, nets, log_std0, npg_delta, value_extra)
+    return TrainFns(init, update, train, evaluate, gradients, nets, log_std0, npg_delta, value_extra)
