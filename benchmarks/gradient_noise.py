@@ -123,8 +123,8 @@ def main(argv=None) -> dict:
         trs, _ = collect(env, observer, fns.nets, runner.params, runner.norm, key, args.num_envs, aux=runner.aux)
         d = fns.gradients(runner, trs)
         m = episode_metrics(trs)
-        return dict(g=d["g"], g_rl=d["g_rl"], step=d["step"], step_rl=d["step_rl"], natural=d["step"] / d["step_size"],
-                    natural_rl=d["step_rl"] / d["step_size_rl"], w_demo=d["w_demo"],
+        return dict(g=d["g"], g_rl=d["g_rl"], step=d["step"], step_rl=d["step_rl"],
+                    natural=d["step"] / d["step_size"], natural_rl=d["step_rl"] / d["step_size_rl"], w_demo=d["w_demo"],
                     explained_variance=d["explained_variance"], success_rate=m["success_rate"],
                     episode_return=m["episode_return"], physics_resets=m["physics_resets"])
 
@@ -149,7 +149,8 @@ def main(argv=None) -> dict:
                   feature=loaded["config"]["feature"], objects=list(env.bank.names) if hasattr(env, "bank") else None,
                   num_envs=n, batches=args.batches, seed=args.seed, demos=args.demos,
                   iteration_for_demos=args.iteration_for_demos, std_scale=args.std_scale,
-                  policy_std=float(np.exp(np.asarray(runner.params["log_std"])).mean()), parameters=int(vecs["g"][0].shape[0]),
+                  policy_std=float(np.exp(np.asarray(runner.params["log_std"])).mean()),
+                  parameters=int(vecs["g"][0].shape[0]),
                   per_batch=rows, noise=scales, held_out_gain=gains)
     name = Path(args.objects).name if args.objects else "train_objects"
     path = Path(args.out) if args.out else run / f"gradient_noise_{name}_{n}.json"

@@ -317,7 +317,8 @@ def make_train(config: ml_collections.ConfigDict, env, observer: Observer, demos
             return jnp.mean(gaussian_kl(mean0, log_std0, mean, log_std))
 
         return dict(theta0=theta0, with_theta=with_theta, surrogate=surrogate, rl_term=rl_term, mean_kl=mean_kl,
-                    w_demo=w_demo, feat_f=feat_f, priv_f=priv_f, t_f=t_f, ret_f=ret_f, v_f=v_f, pro_f=pro_f, vis_f=vis_f)
+                    w_demo=w_demo, feat_f=feat_f, priv_f=priv_f, t_f=t_f, ret_f=ret_f, v_f=v_f, pro_f=pro_f,
+                    vis_f=vis_f)
 
     def _npg_direction(pb: dict, g: jax.Array) -> tuple[jax.Array, dict]:
         """NPG's step for the gradient g (P,) of the problem pb (_npg_problem) at the KL step npg_delta."""
@@ -328,7 +329,8 @@ def make_train(config: ml_collections.ConfigDict, env, observer: Observer, demos
         """DAPG's direction on one batch of trajectories (trs, as ``collect`` gives them), without updating:
         g, the surrogate's gradient (P,) over NPG's parameters (ravelled policy head and log-std), g_rl its
         RL term's alone, step and step_rl the NPG steps of both (step_size, step_size_rl: their KL scalings),
-        the demo weight and the value's explained variance on the batch; for diagnostics of the gradient's noise (benchmarks/gradient_noise.py)."""
+        the demo weight and the value's explained variance on the batch; for diagnostics of the gradient's
+        noise (benchmarks/gradient_noise.py)."""
         if cfg.algo != "dapg":
             raise ValueError("gradients: DAPG's direction; this config's algo is " + repr(cfg.algo))
         pb = _npg_problem(runner, trs)
