@@ -115,8 +115,8 @@ def test_dapg_can_move_the_projections_too(point):
 
 def test_gradients_give_the_step_the_update_takes(point):
     """fns.gradients on the batch that fns.update collects gives the very step the update applies to the
-    policy head and log-std; the surrogate's gradient is its RL term's plus the demo weight times the demos'
-    log-likelihood gradient, and with the demo term the step differs from the RL term's alone."""
+    policy head and log-std, at the demo weight lambda0 of iteration 0; the demo term adds to the surrogate's
+    gradient, so with it the step differs from the RL term's alone."""
     env, obs = point
     demos = _point_demos(env)
     cfg = default_config()
