@@ -25,6 +25,12 @@ The same from the batches pooled by twos and fours (the mean of their directions
 that the noise falls as 1/N. ``--iteration_for_demos K`` evaluates the demo term's weight as at DAPG iteration K
 (default: the checkpoint's own), which changes g and the NPG directions of the surrogate, not g_rl;
 ``--std_scale S`` measures the same policy means under S times the policy's noise (more exploration).
+
+``--estimator train.KEY=VALUE[,train.KEY=VALUE]`` (repeatable) adds the RL direction of other advantage
+estimators on the same trajectories (e.g. ``train.gae_lambda=0.8``): per estimator the noise of its NPG
+direction and its held-out gain on the run's own estimator, mean_{i != j} g_j . s'_i / mean_i g_i . s_i with
+g, s the run's RL gradient and step and s' the estimator's step (each step on its own batch's KL budget). The
+run's estimator scores its own held-out gain; one that scores more gains more on fresh trajectories per step.
 """
 
 from __future__ import annotations
@@ -41,7 +47,8 @@ import numpy as np
 from interrep_mjx.cli.common import add_object_flags, check_object_flags
 from interrep_mjx.rl import checkpoint as ck
 from interrep_mjx.rl.rollout import collect, episode_metrics
-from interrep_mjx.runs import load_run, object_overrides
+from interrep_mjx.rl import make_train
+from interrep_mjx.runs import apply_overrides, load_run, object_overrides
 
 DIRECTIONS = ("g", "g_rl", "natural", "natural_rl")  # natural: F^-1 g, the NPG step without its KL scaling
 
@@ -64,11 +71,26 @@ def noise_scale(v: np.ndarray, n: int, at: tuple[int, ...] = (80, 512, 2048)) ->
     return out
 
 
-def held_out_gain(g: np.ndarray, s: np.ndarray) -> float:
-    """mean_{i != j} g_j . s_i / mean_i g_i . s_i for gradients g and steps s (K, P) of K batches (module doc)."""
+def held_out_gain(g: np.ndarray, s: np.ndarray, s_own: np.ndarray | None = None) -> float:
+    """mean_{i != j} g_j . s_i / mean_i g_i . s_own_i for gradients g and steps s, s_own (K, P) of K batches
+    (module doc); s_own: the steps whose own gain is the unit (default: s)."""
     cross = g @ s.T  # [j, i] = g_j . s_i
+    own = np.einsum("ip,ip->i", g, s if s_own is None else s_own)
     off = ~np.eye(g.shape[0], dtype=bool)
-    return float(cross[off].mean() / np.diag(cross).mean())
+    return float(cross[off].mean() / own.mean())
+
+
+def parse_estimator(item: str) -> dict:
+    """'train.gae_lambda=0.8,train.gamma=0.99' -> {'gae_lambda': 0.8, 'gamma': 0.99}; ValueError unless every
+    entry is train.KEY=VALUE."""
+    from interrep_mjx.runs import parse_override
+    out = {}
+    for entry in item.split(","):
+        target, path, value = parse_override(entry)
+        if target != "train":
+            raise ValueError(f"--estimator {item!r}: only train.KEY=VALUE entries")
+        out[path] = value
+    return out
 
 
 def pooled(v: np.ndarray, size: int) -> np.ndarray:
@@ -91,6 +113,8 @@ def main(argv=None) -> dict:
                    help="the demo term's weight as at this DAPG iteration (default: the checkpoint's)")
     p.add_argument("--std_scale", type=float, default=1.0,
                    help="multiply the policy's std by this (its exploration noise; the means stay)")
+    p.add_argument("--estimator", action="append", default=[], metavar="train.KEY=VALUE[,...]",
+                   help="another advantage estimator on the same trajectories (repeatable; module doc)")
     p.add_argument("--out", default=None, help="JSON output (default: RUN/gradient_noise_<objects>_<N>.json)")
     args = p.parse_args(argv)
     run = Path(args.run)
@@ -102,6 +126,10 @@ def main(argv=None) -> dict:
         p.error("--std_scale must be > 0")
     if args.demos and not Path(args.demos).is_file():
         p.error(f"--demos: no such file: {args.demos}")
+    try:
+        estimators = {item: parse_estimator(item) for item in args.estimator}
+    except ValueError as e:
+        p.error(str(e))
     check_object_flags(p, args)
     if not ck.saved_steps(run):
         raise SystemExit(f"{run}: no checkpoint yet")
@@ -117,18 +145,25 @@ def main(argv=None) -> dict:
         runner = runner.replace(params=params)
     if args.iteration_for_demos is not None:
         runner = runner.replace(iteration=np.asarray(args.iteration_for_demos, np.int32))
+    others = {label: make_train(apply_overrides(loaded["train_config"].copy_and_resolve_references(), over,
+                                                "train"), env, observer, loaded["demos"])
+              for label, over in estimators.items()}
 
     @jax.jit
     def batch(runner, key):
         trs, _ = collect(env, observer, fns.nets, runner.params, runner.norm, key, args.num_envs, aux=runner.aux)
         d = fns.gradients(runner, trs)
         m = episode_metrics(trs)
+        other = {label: fx.gradients(runner, trs) for label, fx in others.items()}
         return dict(g=d["g"], g_rl=d["g_rl"], step=d["step"], step_rl=d["step_rl"],
                     natural=d["step"] / d["step_size"], natural_rl=d["step_rl"] / d["step_size_rl"], w_demo=d["w_demo"],
                     explained_variance=d["explained_variance"], success_rate=m["success_rate"],
-                    episode_return=m["episode_return"], physics_resets=m["physics_resets"])
+                    episode_return=m["episode_return"], physics_resets=m["physics_resets"],
+                    **{f"step_rl {label}": o["step_rl"] for label, o in other.items()},
+                    **{f"natural_rl {label}": o["step_rl"] / o["step_size_rl"] for label, o in other.items()})
 
-    rows, vecs = [], {k: [] for k in DIRECTIONS + ("step", "step_rl")}
+    rows, vecs = [], {k: [] for k in DIRECTIONS + ("step", "step_rl") + tuple(
+        f"{kind} {label}" for label in estimators for kind in ("step_rl", "natural_rl"))}
     for b in range(args.batches):
         t0 = time.perf_counter()
         out = jax.device_get(batch(runner, jax.random.fold_in(jax.random.PRNGKey(args.seed), b)))
@@ -145,13 +180,20 @@ def main(argv=None) -> dict:
         v = np.stack(vecs[k])
         scales[k] = {str(n * s): noise_scale(pooled(v, s), n * s) for s in (1, 2, 4) if args.batches // s >= 2}
     gains = {k: held_out_gain(np.stack(vecs[g]), np.stack(vecs[k])) for g, k in (("g", "step"), ("g_rl", "step_rl"))}
+    g_rl, s_rl = np.stack(vecs["g_rl"]), np.stack(vecs["step_rl"])
+    other_rows = {label: dict(
+        overrides=over,
+        noise={str(n * s): noise_scale(pooled(np.stack(vecs[f"natural_rl {label}"]), s), n * s)
+               for s in (1, 2, 4) if args.batches // s >= 2},
+        held_out_gain=held_out_gain(g_rl, np.stack(vecs[f"step_rl {label}"]), s_own=s_rl))
+        for label, over in estimators.items()}
     result = dict(device=_common.device_info(), run=str(run), iteration=loaded["iteration"],
                   feature=loaded["config"]["feature"], objects=list(env.bank.names) if hasattr(env, "bank") else None,
                   num_envs=n, batches=args.batches, seed=args.seed, demos=args.demos,
                   iteration_for_demos=args.iteration_for_demos, std_scale=args.std_scale,
                   policy_std=float(np.exp(np.asarray(runner.params["log_std"])).mean()),
                   parameters=int(vecs["g"][0].shape[0]),
-                  per_batch=rows, noise=scales, held_out_gain=gains)
+                  per_batch=rows, noise=scales, held_out_gain=gains, estimators=other_rows)
     name = Path(args.objects).name if args.objects else "train_objects"
     path = Path(args.out) if args.out else run / f"gradient_noise_{name}_{n}.json"
     path.write_text(json.dumps(result, indent=2))
@@ -163,6 +205,10 @@ def main(argv=None) -> dict:
             bn = "no signal" if s["b_noise"] is None else f"{s['b_noise']:.0f}"
             print(f"| {k} | {size} | {s['cos']:.3f} | {bn} | {pred} |")
     print(", ".join(f"held-out gain of the {k}: {v:.2f}" for k, v in gains.items()))
+    for label, row in other_rows.items():
+        bn = row["noise"][str(n)]["b_noise"]
+        print(f"estimator {label}: held-out gain on the run's RL objective {row['held_out_gain']:.2f}, NPG noise scale "
+              + ("no signal" if bn is None else f"{bn:.0f} trajectories"))
     print(f"wrote {path}")
     return result
 

@@ -355,7 +355,8 @@ def object_overrides(objects: str | None, object_names: str | None) -> dict | No
 def load_run(run_dir: str | Path, overrides: dict | None = None, log=lambda m: None,
              iteration: int | None = None, demos: str | Path | None = None) -> dict:
     """A trained run, rebuilt and restored: dict(config, env, observer, fns, runners (seeds, ...),
-    aux (encoder variables), iteration). overrides: config entries to change (e.g. objects);
+    aux (encoder variables), iteration, demos (the train functions' demo inputs or None), train_config
+    (their ConfigDict)). overrides: config entries to change (e.g. objects);
     iteration: that checkpoint (0: the BC'd policy), else the latest; demos: a demo file for the train
     functions' demo term (default: none, so DAPG's surrogate is its RL term alone)."""
     from interrep_mjx.rl import checkpoint as ck
@@ -363,7 +364,8 @@ def load_run(run_dir: str | Path, overrides: dict | None = None, log=lambda m: N
     config = {**ck.read_config(run_dir), **(overrides or {}), "no_demos": demos is None}
     if demos is not None:
         config["demos"] = str(demos)
-    env, observer, fns, _, aux, _, _ = build(config, run_dir, log)
+    env, observer, fns, demo_in, aux, _, train_cfg = build(config, run_dir, log)
     like, _ = init_runners(fns, observer, env, None, aux, config["seeds"], 0, 0.0, log)
     step, runners = ck.restore_state(run_dir, like, iteration)
-    return dict(config=config, env=env, observer=observer, fns=fns, runners=runners, aux=aux, iteration=step)
+    return dict(config=config, env=env, observer=observer, fns=fns, runners=runners, aux=aux, iteration=step,
+                demos=demo_in, train_config=train_cfg)

@@ -323,3 +323,31 @@ def test_gradient_noise_recovers_the_noise_scale_of_known_gradients():
         assert abs(gn.held_out_gain(noise, noise)) < 0.05
         pure = gn.noise_scale(noise, n)
         assert pure["b_noise"] is None or pure["b_noise"] > 20 * p * c
+        # another estimator's steps s' on the same batches, scored on the gradients g of the first: a step twice
+        # as long gains twice; of steps of one length (a KL budget, with F = I), one with a tenth of the noise
+        # gains |v| / |quieter| = sqrt(1 + P c / n) / sqrt(1 + P c / 10 n) = 1.67 times more on the other batches
+        assert gn.held_out_gain(v, 2 * v, s_own=v) == pytest.approx(2 * gn.held_out_gain(v, v), rel=1e-9)
+        unit = lambda x: x / np.linalg.norm(x, axis=1, keepdims=True)
+        quieter = mu + rng.normal(0, np.sqrt(c / (10 * n)), (k, p))
+        ratio = gn.held_out_gain(v, unit(quieter), s_own=unit(v)) / gn.held_out_gain(v, unit(v))
+        assert ratio == pytest.approx(np.sqrt((1 + p * c / n) / (1 + p * c / (10 * n))), rel=0.1)
+
+
+def test_gradient_noise_scores_other_estimators_on_the_same_trajectories(tmp_path):
+    """--estimator on a point_reach run: an estimator with the run's own settings reproduces the run's RL
+    direction (its held-out gain and noise); another GAE lambda on the same trajectories takes other steps;
+    an entry outside the train config is refused."""
+    import train as train_cli
+    run = tmp_path / "run"
+    assert train_cli.main(["--task", "point_reach", "--num_envs", "8", "--iters", "2", "--out", str(run)]) == 2
+    with _benchmark_script("gradient_noise") as gn:
+        r = gn.main([str(run), "--num_envs", "16", "--batches", "3", "--estimator", "train.gae_lambda=0.97",
+                     "--estimator", "train.gae_lambda=0.5", "--out", str(tmp_path / "gn.json")])
+        with pytest.raises(SystemExit):
+            gn.main([str(run), "--estimator", "env.radius=0.1"])
+    same, other = r["estimators"]["train.gae_lambda=0.97"], r["estimators"]["train.gae_lambda=0.5"]
+    assert same["overrides"] == {"gae_lambda": 0.97}
+    assert same["held_out_gain"] == pytest.approx(r["held_out_gain"]["step_rl"], rel=1e-4)
+    assert same["noise"]["16"]["noise"] == pytest.approx(r["noise"]["natural_rl"]["16"]["noise"], rel=1e-4)
+    assert abs(other["held_out_gain"] - same["held_out_gain"]) > 1e-3 * abs(same["held_out_gain"])
+    assert json.loads((tmp_path / "gn.json").read_text())["estimators"].keys() == r["estimators"].keys()
