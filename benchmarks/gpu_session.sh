@@ -253,9 +253,10 @@ table1)
   INTERREP_MJX_JAX_CACHE=$PWD/.gpu_live/jax timeout "${T:-360}" python -m interrep_mjx.experiments.table1 \
      --objects "${T1_OBJECTS:-.grab}" --encoder "$enc" --out "$work" --max_minutes "${T1_MIN:-5}" \
      "${teacher[@]}" ${T1_FLAGS:-} 2>&1 | quiet | tee "$OUT/table1.log"
-  # runs that are finished and evaluated (or the expert, once its demos are made) travel without checkpoints
+  # runs that are finished and evaluated (or the expert, once its demos are made) travel without checkpoints; the
+  # unfinished ones that this chunk left as tracked, or that exceed the 64 MiB a call returns, stay (kept.json)
   finished=$(python -c "from interrep_mjx.experiments.table1 import finished_runs; print(','.join(finished_runs('$work')))")
-  python3 benchmarks/table1_state.py pack "$work" "$OUT" --finished "$finished" --skip "$tracked" ;;
+  python3 benchmarks/table1_state.py pack "$work" "$OUT" --finished "$finished" --skip "$tracked" --tracked "$tdir" ;;
 learning)
   ldemos=${LEARN_DEMOS:-benchmarks/results/learning/demos.npz}
   lobjects=${LEARN_OBJECTS:-$(python3 -c "import numpy as np, sys; z = np.load(sys.argv[1]); print(','.join(sorted({str(z['object_names'][i]) for i in z['object_id']})))" "$ldemos")}

@@ -15,7 +15,8 @@ table1, under --state-dir (default benchmarks/results/table1):
   split.json, table1.{json,md}, curves.png, calls.json (each call's wall time) and each method's metrics.jsonl, config.json, eval_*.json
   table1.log        the chunk's log, appended as above
 and prints the progress (iterations, env steps). No jax or mujoco needed; refuses a chunk in which a run has
-fewer iterations than the tracked one.
+fewer iterations than the tracked one, unless the chunk says it left the run out (table1_state.KEPT): that run
+keeps its tracked state.
 """
 
 from __future__ import annotations
@@ -139,7 +140,9 @@ def take_table1_chunk(files_at: Path, state_dir: Path, note: str = "", date: str
     tracked = table1_state.run_dirs(state_dir) if state_dir.is_dir() else []
     before = {d.name: table1_state.iterations(d) for d in tracked}
     done = {run: _iterations(f["metrics.jsonl"]) for run, f in runs.items()}
-    behind = {run: n for run, n in before.items() if done.get(run, 0) < n}
+    with tarfile.open(tar_path) as tar:
+        kept = json.loads(_member(tar, table1_state.KEPT) or b"{}")
+    behind = {run: n for run, n in before.items() if done.get(run, 0) < n and run not in kept}
     if behind:
         raise SystemExit(f"{files_at}: " + ", ".join(f"{run} holds {done.get(run, 0)} iterations, the tracked run {n}"
                                                     for run, n in behind.items()) + ": refusing to go back")
@@ -147,16 +150,15 @@ def take_table1_chunk(files_at: Path, state_dir: Path, note: str = "", date: str
     with tarfile.open(tar_path) as tar:
         tops = {n: _member(tar, n) for n in TABLE1_FILES}
         demos = {n: _member(tar, n) for n in DEMO_FILES}
-        buf = io.BytesIO()  # the tracked run.tar.gz: the returned one less the demo files
+        buf = io.BytesIO()  # the tracked run.tar.gz: the returned one less the demo files and the KEPT record
         with tarfile.open(fileobj=buf, mode="w:gz") as out:
             for m in tar.getmembers():
-                if m.name.removeprefix("./") not in DEMO_FILES:
+                if m.name.removeprefix("./") not in DEMO_FILES + (table1_state.KEPT,):
                     out.addfile(m, tar.extractfile(m) if m.isfile() else None)
     for name, data in demos.items():
         if data is not None and not (state_dir / name).is_file():
             (state_dir / name).write_bytes(data)
-    for old in table1_state.state_files(state_dir)[1:]:  # a run finished since travels in run.tar.gz
-        old.unlink()
+    _replace_state_files(state_dir, set(kept))
     (state_dir / table1_state.MAIN).write_bytes(buf.getvalue())
     for path in returned[1:]:
         shutil.copyfile(path, state_dir / path.name)
@@ -174,8 +176,29 @@ def take_table1_chunk(files_at: Path, state_dir: Path, note: str = "", date: str
         progress[run] = dict(iterations=done[run], of=cfg.get("iters"),
                              env_steps=_env_steps(files["config.json"], done[run]) if cfg else None)
     table = json.loads(tops["table1.json"]) if tops["table1.json"] else {}
-    return dict(chunk=k, new_iterations=sum(done.values()) - sum(before.values()), runs=progress,
-                finished=bool(table.get("complete")))
+    new = sum(done.values()) - sum(n for run, n in before.items() if run not in kept)
+    return dict(chunk=k, new_iterations=new, runs=progress, kept=kept, finished=bool(table.get("complete")))
+
+
+def _replace_state_files(state_dir: Path, kept: set[str]) -> None:
+    """Removes state_dir's run_*.tar.gz (a run finished since travels in run.tar.gz, the others come back anew)
+    but the state of the ``kept`` runs: a file that holds kept runs only stays, a kept run's part of a file
+    joined with another run moves to run_<run>.tar.gz."""
+    moved: dict[str, list[tuple[tarfile.TarInfo, bytes | None]]] = {}
+    for old in table1_state.state_files(state_dir)[1:]:
+        with tarfile.open(old) as tar:
+            members = [(m, tar.extractfile(m).read() if m.isfile() else None) for m in tar.getmembers()]
+        owner = lambda m: m.name.removeprefix("./").split("/")[0]
+        if members and all(owner(m) in kept for m, _ in members):
+            continue
+        for m, data in members:
+            if owner(m) in kept:
+                moved.setdefault(owner(m), []).append((m, data))
+        old.unlink()
+    for run, members in moved.items():
+        with tarfile.open(state_dir / f"run_{run}.tar.gz", "w:gz") as out:
+            for m, data in members:
+                out.addfile(m, io.BytesIO(data) if data is not None else None)
 
 
 def main(argv: list[str] | None = None) -> dict:

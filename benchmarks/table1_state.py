@@ -1,14 +1,17 @@
 """The tracked state of a chunked Table I run, in files small enough to travel one at a time.
 
     python3 benchmarks/table1_state.py merge STATE_DIR WORK     # the tracked state -> a machine's work dir
-    python3 benchmarks/table1_state.py pack WORK OUT [--finished a,b] [--skip demos.npz,...]
+    python3 benchmarks/table1_state.py pack WORK OUT [--finished a,b] [--skip demos.npz,...] [--tracked STATE_DIR]
 
 The state is ``run.tar.gz`` (the driver's files and every run directory that no later chunk resumes) and one
 ``run_<method>.tar.gz`` per run that still holds checkpoints (its latest, and 0, the BC clone the driver
 evaluates at the end), or two (``run_<method>.clone.tar.gz`` holding checkpoint 0) where one would exceed
 MAX_FILE_BYTES; where that makes more than MAX_FILES files, the smallest is joined with the largest that fits
 beside it in MAX_FILE_BYTES, until few enough are left (a file's name says which it holds; ``merge`` reads the runs
-from the files' contents).
+from the files' contents). A chunk brings back MAX_TOTAL_BYTES of state at most: an unfinished run whose record
+(iterations and evaluation files) equals the tracked one (``--tracked``) does not travel, nor, smallest first, the
+runs that no longer fit; ``run.tar.gz`` lists both in KEPT, and ``protocol_chunk.py`` keeps their tracked state
+(the rest of a run left out stays in the machine's work directory, where a later chunk on it continues).
 ``merge`` takes, per run directory, whichever of the tracked and the work copy has more
 iterations, so a state can reach a machine over several copies (``gpu_session.sh table1_stage``). It refuses
 to leave a run behind the tracked record (``STATE_DIR/<run>/metrics.jsonl``): a run left out of the copies
@@ -18,6 +21,7 @@ would otherwise start again from its clone. Standard library only: it also runs 
 from __future__ import annotations
 
 import argparse
+import io
 import json
 import shutil
 import sys
@@ -28,6 +32,8 @@ from pathlib import Path
 MAIN = "run.tar.gz"
 MAX_FILE_BYTES = 15 * 2**20
 MAX_FILES = 7  # state files a chunk brings back beside its log (8 files in all)
+MAX_TOTAL_BYTES = 63 * 2**20  # all of them together (a call brings back 64 MiB, its log included)
+KEPT = "kept.json"  # in run.tar.gz: {run: its iterations here} of the unfinished runs the chunk leaves out
 CLONE = "0"  # the checkpoint of the BC clone
 
 
@@ -65,6 +71,7 @@ def merge(state_dir: Path, work: Path, partial: bool = False) -> dict[str, int]:
                 tar.extractall(carried, filter="data")
         runs, here = run_dirs(carried), run_dirs(work)  # each entry below is another name: ``here`` stays true
         ahead = sum(map(iterations, runs)) >= sum(map(iterations, here))
+        (carried / KEPT).unlink(missing_ok=True)  # a record of the chunk that packed it, not state
         for src in carried.iterdir():
             dst = work / src.name
             if src in runs and dst in here and iterations(dst) == iterations(src):
@@ -94,23 +101,36 @@ def _checkpoints(run: Path) -> list[str]:
     return sorted((p.name for p in ckpt.iterdir() if p.name.isdigit()), key=int) if ckpt.is_dir() else []
 
 
-def _tar(path: Path, root: Path, names: list[str]) -> None:
+def _tar(path: Path, root: Path, names: list[str], extra: dict[str, bytes] | None = None) -> None:
+    """path: a tarball of root's names, plus extra {name: bytes}."""
     with tarfile.open(path, "w:gz") as tar:
         for name in names:
             tar.add(root / name, arcname=name)
+        for name, data in (extra or {}).items():
+            info = tarfile.TarInfo(name)
+            info.size = len(data)
+            tar.addfile(info, io.BytesIO(data))
 
 
-def pack(work: Path, out: Path, finished: set[str] = frozenset(), skip: set[str] = frozenset()) -> list[Path]:
+def _record(run_dir: Path) -> tuple[int, list[str]]:
+    """A run's progress as its record shows it: (iterations, its evaluation files)."""
+    return iterations(run_dir), sorted(p.name for p in run_dir.glob("eval_*.json"))
+
+
+def pack(work: Path, out: Path, finished: set[str] = frozenset(), skip: set[str] = frozenset(),
+         tracked: Path | None = None) -> list[Path]:
     """Writes work's state to out: run.tar.gz with the top-level files (less ``skip``) and the finished runs
-    less their checkpoints, run_<run>.tar.gz for each other run with its latest checkpoint and checkpoint 0.
-    Returns the files written."""
+    less their checkpoints, run_<run>.tar.gz for each other run with its latest checkpoint and checkpoint 0,
+    at most MAX_TOTAL_BYTES in all; the unfinished runs left out (unchanged from ``tracked``'s record, or over
+    the limit) are listed in run.tar.gz's KEPT. Returns the files written."""
     out.mkdir(parents=True, exist_ok=True)
     main: list[str] = []
-    written = []
+    per_run: dict[str, list[Path]] = {}
+    kept: dict[str, int] = {}
     runs = run_dirs(work)
     for entry in sorted(work.iterdir()):
         name = entry.name
-        if name in skip:
+        if name in skip or name == KEPT:
             continue
         if entry not in runs:
             main.append(name)
@@ -120,16 +140,34 @@ def pack(work: Path, out: Path, finished: set[str] = frozenset(), skip: set[str]
         if not ckpts:
             main += files
             continue
+        if tracked is not None and (tracked / name).is_dir() and _record(entry) == _record(tracked / name):
+            kept[name] = iterations(entry)  # the tracked state is this run's
+            continue
         keep = sorted({ckpts[-1]} | ({CLONE} & set(ckpts)), key=int)
         path = out / f"run_{name}.tar.gz"
         _tar(path, work, files + [f"{name}/checkpoints/{c}" for c in keep])
+        per_run[name] = [path]
         if path.stat().st_size > MAX_FILE_BYTES and len(keep) == 2:
             _tar(path, work, files + [f"{name}/checkpoints/{keep[-1]}"])
             clone = out / f"run_{name}.clone.tar.gz"  # with the run's files: it merges as the same run
             _tar(clone, work, files + [f"{name}/checkpoints/{CLONE}"])
-            written.append(clone)
-        written.append(path)
-    _tar(out / MAIN, work, main)
+            per_run[name].append(clone)
+    _tar(out / MAIN, work, main, {KEPT: json.dumps(kept).encode()})
+    room = MAX_TOTAL_BYTES - (out / MAIN).stat().st_size - 4096  # the KEPT entries still to come
+    written = []
+    size = lambda name: sum(f.stat().st_size for f in per_run[name])
+    for name in sorted(per_run, key=size):
+        if size(name) <= room:
+            room -= size(name)
+            written += per_run[name]
+            continue
+        print(f"table1 state: WARNING: {name} ({size(name) / 2**20:.1f} MiB) does not fit the "
+              f"{MAX_TOTAL_BYTES / 2**20:.0f} MiB a chunk brings back: its tracked state stays, this chunk's "
+              "stays in the work directory (a later chunk on this machine continues from it)", file=sys.stderr)
+        for f in per_run[name]:
+            f.unlink()
+        kept[name] = iterations(work / name)
+    _tar(out / MAIN, work, main, {KEPT: json.dumps(kept).encode()})
     return [out / MAIN] + sorted(_join_smallest(written, MAX_FILES - 1))
 
 
@@ -172,6 +210,8 @@ def main(argv: list[str] | None = None) -> None:
     k.add_argument("out", type=Path)
     k.add_argument("--finished", default="", help="comma list: runs no later chunk resumes (no checkpoints kept)")
     k.add_argument("--skip", default="", help="comma list: top-level files not to pack (tracked on their own)")
+    k.add_argument("--tracked", type=Path, default=None,
+                   help="the tracked state's directory: a run whose record equals its own there is not packed")
     args = p.parse_args(argv)
     if args.cmd == "merge":
         done = merge(args.state_dir, args.work, args.partial)
@@ -179,7 +219,7 @@ def main(argv: list[str] | None = None) -> None:
               + ", ".join(f"{k} {v}" for k, v in done.items()) + ")")
     else:
         files = pack(args.work, args.out, set(filter(None, args.finished.split(","))),
-                     set(filter(None, args.skip.split(","))))
+                     set(filter(None, args.skip.split(","))), args.tracked)
         for f in files:
             print(f"table1 state: {f.name} {f.stat().st_size / 2**20:.1f} MiB", file=sys.stdout)
 

@@ -169,7 +169,7 @@ def test_table1_chunk_keeps_demos_apart_and_refuses_to_go_back(pc, tmp_path):
     dest = tmp_path / "table1"
     first = pc.take_table1_chunk(_table1_chunk(tmp_path / "c1", dict(interrep=60, mvp_glo=12), demos=True), dest,
                                  date="2026-12-18")
-    assert first == dict(chunk=1, new_iterations=72, finished=False,
+    assert first == dict(chunk=1, new_iterations=72, finished=False, kept={},
                          runs=dict(interrep=dict(iterations=60, of=60, env_steps=60 * 80 * 200),
                                    mvp_glo=dict(iterations=12, of=60, env_steps=12 * 80 * 200)))
     assert (dest / "demos.npz").read_text() == "demos" and (dest / "table1.md").read_text() == "| t |"
@@ -193,6 +193,40 @@ def test_table1_chunk_keeps_demos_apart_and_refuses_to_go_back(pc, tmp_path):
     assert "=== chunk 2 (" in (dest / "table1.log").read_text()
     with pytest.raises(SystemExit, match="mvp_glo holds 0 iterations, the tracked run 60: refusing to go back"):
         pc.take_table1_chunk(_table1_chunk(tmp_path / "c3", dict(interrep=60), demos=False), dest)
+
+
+def test_table1_chunk_leaves_out_unchanged_runs_and_runs_over_a_calls_limit_and_keeps_their_state(pc, tmp_path,
+                                                                                                   capsys):
+    """A chunk brings back MAX_TOTAL_BYTES of state at most: a run whose record equals the tracked one does not
+    travel, nor a run over the limit; run.tar.gz lists both, and taking the chunk in keeps their tracked state
+    (here parts of one joined file) while the run that came back advances."""
+    import os
+    dest = tmp_path / "table1"
+    with _benchmark_script("table1_state") as ts:
+        ts.MAX_FILES = 2  # chunk 1: a, b and c joined into one file beside run.tar.gz
+        ts.pack(_table1_work(tmp_path / "w1", dict(a=10, b=10, c=10), demos=False), tmp_path / "c1")
+        (tmp_path / "c1" / "table1.log").write_text("chunk 1\n")
+        pc.take_table1_chunk(tmp_path / "c1", dest)
+        assert len(list(dest.glob("run_*.tar.gz"))) == 1
+        work = _table1_work(tmp_path / "w2", dict(a=10, b=20, c=20), demos=False)
+        (work / "c" / "checkpoints" / "20" / "state").write_bytes(os.urandom(64 * 1024))  # gzip keeps its size
+        ts.MAX_FILES, ts.MAX_TOTAL_BYTES = 7, 4096 + 32 * 1024  # room for run.tar.gz and b, not c
+        files = ts.pack(work, tmp_path / "c2", tracked=dest)
+        assert [f.name for f in files] == ["run.tar.gz", "run_b.tar.gz"]
+        assert "c (0.1 MiB) does not fit" in capsys.readouterr().err
+        with tarfile.open(files[0]) as tar:
+            assert json.loads(tar.extractfile("kept.json").read()) == dict(a=10, c=20)
+    (tmp_path / "c2" / "table1.log").write_text("chunk 2\n")
+    got = pc.take_table1_chunk(tmp_path / "c2", dest)
+    assert got["kept"] == dict(a=10, c=20) and got["new_iterations"] == 10 and set(got["runs"]) == {"b"}
+    assert sorted(p.name for p in dest.glob("run*.tar.gz")) == ["run.tar.gz", "run_a.tar.gz", "run_b.tar.gz",
+                                                                 "run_c.tar.gz"]
+    assert "kept.json" not in _names(dest / "run.tar.gz")
+    assert {n for n in _names(dest / "run_c.tar.gz") if n.endswith("/state")} == {
+        "c/checkpoints/0/state", "c/checkpoints/10/state"}
+    assert len((dest / "c" / "metrics.jsonl").read_text().splitlines()) == 10
+    with _benchmark_script("table1_state") as ts:
+        assert ts.merge(dest, tmp_path / "w3") == dict(a=10, b=20, c=10)
 
 
 def test_table1_state_merges_a_state_staged_over_two_copies_and_refuses_a_missing_run(tmp_path, capsys):
