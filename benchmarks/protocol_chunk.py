@@ -12,7 +12,8 @@ table1, under --state-dir (default benchmarks/results/table1):
   run.tar.gz, run_*.tar.gz   the run state (benchmarks/table1_state.py: every unfinished method's latest
                     checkpoint and its clone), less the demo files
   demos.npz, demos_expert.npz   taken out of the tarball where the chunk made them
-  split.json, table1.{json,md}, curves.png, calls.json (each call's wall time) and each method's metrics.jsonl, config.json, eval_*.json
+  split.json, table1.{json,md}, curves.png, calls.json (each call's wall time) and each method's
+                    metrics.jsonl, config.json, eval_*.json
   table1.log        the chunk's log, appended as above
 and prints the progress (iterations, env steps). No jax or mujoco needed; refuses a chunk in which a run has
 fewer iterations than the tracked one, unless the chunk says it left the run out (table1_state.KEPT): that run
