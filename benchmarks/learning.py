@@ -42,6 +42,7 @@ VARIANTS = {
     "delta_paper": ["--set", "train.npg_delta=0.05"],                   # mjrl's / the paper's NPG KL step
     "delta_big": ["--set", "train.npg_delta=0.2"],                      # x4 of the paper's (the default: x20)
     "delta_1": ["--set", "train.npg_delta=1.0"],                        # the hand envs' default, set explicitly
+    "worlds_4096": ["--num_envs", "4096"],  # trajectories per update: past GRAB's NPG noise scale (~10^4, results.md)
     "train_proj": ["--set", "train.dapg_train_projection=true"],        # NPG moves the FC128 projections too
     "critic_state": ["--set", "train.value_state=true"],                # the value also reads the true state
     # the arm's delta action mapping, on demos made in it (same objects, seed and search as demos.npz)
