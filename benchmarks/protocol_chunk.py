@@ -186,10 +186,10 @@ def _replace_state_files(state_dir: Path, kept: set[str]) -> None:
     but the state of the ``kept`` runs: a file that holds kept runs only stays, a kept run's part of a file
     joined with another run moves to run_<run>.tar.gz."""
     moved: dict[str, list[tuple[tarfile.TarInfo, bytes | None]]] = {}
+    owner = lambda m: m.name.removeprefix("./").split("/")[0]  # the run a member belongs to
     for old in table1_state.state_files(state_dir)[1:]:
         with tarfile.open(old) as tar:
             members = [(m, tar.extractfile(m).read() if m.isfile() else None) for m in tar.getmembers()]
-        owner = lambda m: m.name.removeprefix("./").split("/")[0]
         if members and all(owner(m) in kept for m, _ in members):
             continue
         for m, data in members:
