@@ -105,8 +105,9 @@ def test_table1_runs_evaluates_and_resumes(tmp_path, demos, capsys):
     late = table1.main(argv + ["--max_minutes", "1e-9"])
     assert "out of time before evaluating proprio on grab_test" in capsys.readouterr().out
     assert not late["complete"] and late["methods"] == {} and not evaluated.exists()
-    # ... and with --eval_minutes, only with that much of it left: one cut off half way would be lost
-    late = table1.main(argv + ["--max_minutes", "30", "--eval_minutes", "30"])
+    # ... and with --eval_minutes, only with that much of it left: one cut off half way would be lost (here in a
+    # --parallel child, which gets the time its driver has left; a driver refuses such flags up front)
+    late = table1.main(argv + ["--max_minutes", "30", "--eval_minutes", "30", "--only", "proprio"])
     assert "out of time before evaluating proprio on grab_test (it needs 30 min)" in capsys.readouterr().out
     assert not late["complete"] and not evaluated.exists()
     evaluated.write_text(kept)
@@ -140,6 +141,15 @@ def test_a_teacher_must_be_a_state_run_with_that_checkpoint_and_expert_only_an_e
     with pytest.raises(SystemExit) as refused:
         table1.parse_args(["--objects", str(folder), "--expert_only"])
     assert refused.value.code == 2 and "--expert_only: needs --expert_iters >= 1" in capsys.readouterr().err
+
+
+def test_a_call_too_short_for_an_evaluation_is_refused(tmp_path, capsys):
+    """--max_minutes at or under --eval_minutes could never start an evaluation, in this call or the next: an
+    error up front, not a chunk that only says to run again."""
+    with pytest.raises(SystemExit) as refused:
+        table1.parse_args(["--objects", str(tmp_path), "--max_minutes", "1", "--eval_minutes", "5"])
+    assert refused.value.code == 2 and "--eval_minutes 5 must be under --max_minutes 1" in capsys.readouterr().err
+    assert table1.parse_args(["--objects", str(tmp_path), "--max_minutes", "6", "--eval_minutes", "5"]).max_minutes == 6
 
 
 def test_a_call_is_recorded_when_a_time_limit_ends_it(tmp_path):

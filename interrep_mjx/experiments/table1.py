@@ -140,6 +140,9 @@ def parse_args(argv=None) -> argparse.Namespace:
     args.out = Path(args.out)
     if args.parallel < 1:
         p.error("--parallel must be >= 1")
+    if args.only is None and args.max_minutes is not None and args.eval_minutes >= args.max_minutes:
+        p.error(f"--eval_minutes {args.eval_minutes:g} must be under --max_minutes {args.max_minutes:g}: "
+                "no evaluation could start in any call")  # a --parallel child gets the time left instead
     if args.only is not None and args.only not in [m[0] for m in method_list(args)]:
         p.error(f"--only: {args.only} is not one of this table's methods")
     return args
