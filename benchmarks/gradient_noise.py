@@ -48,7 +48,7 @@ from interrep_mjx.cli.common import add_object_flags, check_object_flags
 from interrep_mjx.rl import checkpoint as ck
 from interrep_mjx.rl.rollout import collect, episode_metrics
 from interrep_mjx.rl import make_train
-from interrep_mjx.runs import apply_overrides, load_run, object_overrides
+from interrep_mjx.runs import apply_overrides, load_run, object_overrides, parse_override
 
 DIRECTIONS = ("g", "g_rl", "natural", "natural_rl")  # natural: F^-1 g, the NPG step without its KL scaling
 
@@ -83,7 +83,6 @@ def held_out_gain(g: np.ndarray, s: np.ndarray, s_own: np.ndarray | None = None)
 def parse_estimator(item: str) -> dict:
     """'train.gae_lambda=0.8,train.gamma=0.99' -> {'gae_lambda': 0.8, 'gamma': 0.99}; ValueError unless every
     entry is train.KEY=VALUE."""
-    from interrep_mjx.runs import parse_override
     out = {}
     for entry in item.split(","):
         target, path, value = parse_override(entry)
